@@ -1,0 +1,2 @@
+# A real result in minutes on a laptop.
+name: default

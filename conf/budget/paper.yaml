@@ -1,0 +1,2 @@
+# The thesis's own schedule (days on a cluster).
+name: paper

@@ -1,0 +1,30 @@
+# Primary config of `coopt run`. Component groups (space, sim, task, algorithm, trainer,
+# distribution, controller) are added with `+group=name`; plugins contribute their options.
+defaults:
+  - budget: default
+  - override hydra/launcher: joblib
+  - _self_
+
+seed: 0
+# torch/BLAS threads; null = the cores that are free when the run starts.
+threads: null
+# Write a checkpoint every this many iterations (and always at the end).
+checkpoint_every: 1
+# Number of best designs kept in designs/.
+top_k: 5
+# Show a progress bar on the terminal.
+progress: true
+
+hydra:
+  run:
+    dir: runs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${space.name}
+  sweep:
+    dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}_${space.name}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false
+  launcher:
+    n_jobs: ${oc.env:COOPT_SWEEP_JOBS,2}
+  job_logging:
+    root:
+      level: WARNING

@@ -1,0 +1,90 @@
+"""Algorithms: the outer optimization loops, driven iteration by iteration by the runner."""
+
+from __future__ import annotations
+
+import abc
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+from coopt_core.design_space import Design
+
+if TYPE_CHECKING:
+    from coopt_core.run_context import RunContext
+
+
+@dataclass
+class RunResult:
+    """The outcome of a run.
+
+    Attributes:
+        best_design: The final design (e.g. the distribution's mode).
+        best_score: Its score (higher is better; for losses, the negated loss or a stated metric).
+        score_name: What the score measures, e.g. ``"return"`` or ``"-rmse"``.
+        top_designs: ``(design, score)`` pairs, best first.
+        extra: Further JSON-compatible results to put in ``summary.json``.
+    """
+
+    best_design: Design
+    best_score: float
+    score_name: str = "return"
+    top_designs: list[tuple[Design, float]] = field(default_factory=list)
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+class Algorithm(abc.ABC):
+    """An optimization loop over designs (and controllers) in resumable iterations.
+
+    The runner calls :meth:`setup`, optionally :meth:`load_state_dict` (resume), then
+    :meth:`step` until :attr:`finished`, checkpointing :meth:`state_dict` between steps, and finally
+    :meth:`result` and :meth:`write_artifacts`. An iteration must be a pure function of the state
+    so that a resumed run ends exactly where an uninterrupted one would.
+
+    Attributes:
+        progress_unit: What :meth:`progress` counts (``"env steps"``, ``"iterations"``).
+        name: The registered name (set by the registry).
+    """
+
+    progress_unit: str = "iterations"
+    name: str = ""
+
+    @abc.abstractmethod
+    def setup(self, ctx: RunContext) -> None:
+        """Build components (distribution, trainer, ...) from ``ctx``."""
+
+    @abc.abstractmethod
+    def step(self, ctx: RunContext) -> dict[str, Any]:
+        """Run one iteration; return its metrics (scalars, or short lists such as sampled returns)."""
+
+    @abc.abstractmethod
+    def progress(self) -> tuple[int, int]:
+        """``(done, total)`` in :attr:`progress_unit`."""
+
+    @property
+    def finished(self) -> bool:
+        """Whether the budget is spent."""
+        done, total = self.progress()
+        return done >= total
+
+    @abc.abstractmethod
+    def state_dict(self) -> dict[str, Any]:
+        """Everything needed to resume (tensors and plain values only)."""
+
+    @abc.abstractmethod
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Inverse of :meth:`state_dict`."""
+
+    @abc.abstractmethod
+    def result(self, ctx: RunContext) -> RunResult:
+        """The run's final design and score."""
+
+    def evaluate(self, ctx: RunContext) -> dict[str, Any]:
+        """Re-evaluate the final design and controller (``coopt eval``); defaults to :meth:`result`."""
+        res = self.result(ctx)
+        return {"best_score": res.best_score, "score_name": res.score_name}
+
+    def write_artifacts(self, ctx: RunContext, result: RunResult) -> None:
+        """Write plugin-specific files (plots, renderings, exports) into ``ctx.run_dir``."""
+
+    def best_so_far(self) -> float | None:
+        """The best score seen so far, for the progress bar."""
+        return None

@@ -1,0 +1,184 @@
+"""Design-only baselines on the same interfaces as co-optimization, at equal env-step budgets."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from coopt_core.algorithm import Algorithm, RunResult
+from coopt_core.algorithms.leaderboard import Leaderboard
+from coopt_core.errors import ConfigError
+
+if TYPE_CHECKING:
+    from coopt_core.design_space import Design
+    from coopt_core.run_context import RunContext
+    from coopt_core.trainer import ControllerTrainer
+
+
+def _check_positive(**values: int) -> None:
+    for key, value in values.items():
+        if value < 1:
+            raise ConfigError(f"algorithm.{key} must be >= 1; got {value}.")
+
+
+class FixedDesign(Algorithm):
+    """Train a controller for one fixed design (the space's default unless ``design`` is given).
+
+    Args:
+        total_steps: Environment-step budget.
+        steps_per_iter: Steps per iteration.
+        envs: Parallel copies of the design per iteration.
+        design: The design as JSON (as in ``designs/best.json``); the default design if null.
+        eval_episodes: Episodes to score the design at the end.
+    """
+
+    progress_unit = "env steps"
+
+    def __init__(
+        self,
+        total_steps: int,
+        steps_per_iter: int,
+        envs: int = 8,
+        design: Any = None,
+        eval_episodes: int = 5,
+    ) -> None:
+        _check_positive(total_steps=total_steps, steps_per_iter=steps_per_iter, envs=envs)
+        self.total_steps, self.steps_per_iter, self.envs = int(total_steps), int(steps_per_iter), int(envs)
+        self.design_json = design
+        self.eval_episodes = int(eval_episodes)
+        self.env_steps = 0
+        self.last_return = float("nan")
+
+    def setup(self, ctx: RunContext) -> None:
+        self.design = ctx.space.default() if self.design_json is None else ctx.space.from_json(self.design_json)
+        self.trainer: ControllerTrainer = ctx.make("trainer")
+        self.trainer.setup(ctx)
+
+    def step(self, ctx: RunContext) -> dict[str, Any]:
+        res = self.trainer.train([self.design] * self.envs, self.steps_per_iter)
+        self.env_steps += res.env_steps
+        returns = np.asarray(res.design_returns, dtype=np.float64)
+        out: dict[str, Any] = {"env_steps": self.env_steps, **res.metrics}
+        if np.isfinite(returns).any():
+            self.last_return = float(np.nanmean(returns))
+            out["return_mean"] = self.last_return
+        return out
+
+    def progress(self) -> tuple[int, int]:
+        return self.env_steps, self.total_steps
+
+    def best_so_far(self) -> float | None:
+        return None if np.isnan(self.last_return) else self.last_return
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"env_steps": self.env_steps, "last_return": self.last_return, "trainer": self.trainer.state_dict()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.env_steps = int(state["env_steps"])
+        self.last_return = float(state["last_return"])
+        self.trainer.load_state_dict(state["trainer"])
+
+    def result(self, ctx: RunContext) -> RunResult:
+        score = self.trainer.evaluate(self.design, self.eval_episodes, seed=ctx.seed)
+        return RunResult(best_design=self.design, best_score=score, top_designs=[(self.design, score)])
+
+
+class RandomSearch(Algorithm):
+    """Sample designs from the space and train a fresh controller for each, splitting the budget.
+
+    Args:
+        total_steps: Environment-step budget of the whole search.
+        num_designs: Designs to try; each gets ``total_steps / num_designs`` steps.
+        steps_per_iter: Steps per iteration.
+        envs: Parallel copies of the current design.
+        eval_episodes: Episodes to score each design after its training.
+        top_k: Number of best designs kept.
+    """
+
+    progress_unit = "env steps"
+
+    def __init__(
+        self,
+        total_steps: int,
+        num_designs: int,
+        steps_per_iter: int,
+        envs: int = 8,
+        eval_episodes: int = 5,
+        top_k: int = 5,
+    ) -> None:
+        _check_positive(total_steps=total_steps, num_designs=num_designs, steps_per_iter=steps_per_iter, envs=envs)
+        self.total_steps, self.num_designs = int(total_steps), int(num_designs)
+        self.steps_per_iter, self.envs = int(steps_per_iter), int(envs)
+        self.eval_episodes, self.top_k = int(eval_episodes), int(top_k)
+        self.env_steps = 0
+        self.design_index = 0
+        self.design_steps = 0
+        self.designs_json: list[Any] = []
+
+    @property
+    def steps_per_design(self) -> int:
+        """Budget of each design's controller."""
+        return max(1, self.total_steps // self.num_designs)
+
+    def setup(self, ctx: RunContext) -> None:
+        self.designs = ctx.space.sample(self.num_designs, ctx.np_rng)
+        self.designs_json = [ctx.space.to_json(d) for d in self.designs]
+        self.trainer: ControllerTrainer = ctx.make("trainer")
+        self.trainer.setup(ctx)
+        self.leaderboard = Leaderboard(ctx.space, self.top_k)
+        self.scores: list[float] = []
+
+    def step(self, ctx: RunContext) -> dict[str, Any]:
+        design: Design = self.designs[self.design_index]
+        steps = min(self.steps_per_iter, self.steps_per_design - self.design_steps)
+        res = self.trainer.train([design] * self.envs, steps)
+        self.env_steps += res.env_steps
+        self.design_steps += res.env_steps
+        out: dict[str, Any] = {"env_steps": self.env_steps, "design_index": self.design_index, **res.metrics}
+        if self.design_steps >= self.steps_per_design:
+            score = self.trainer.evaluate(design, self.eval_episodes, seed=ctx.seed)
+            self.scores.append(score)
+            self.leaderboard.add(design, score)
+            out["design_score"] = score
+            self.design_index += 1
+            self.design_steps = 0
+            if self.design_index < self.num_designs:
+                self.trainer.reset_controller()
+        return out
+
+    def progress(self) -> tuple[int, int]:
+        if self.design_index >= self.num_designs:
+            return self.total_steps, self.total_steps
+        return min(self.env_steps, self.total_steps - 1), self.total_steps
+
+    def best_so_far(self) -> float | None:
+        return self.leaderboard.best_score
+
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "env_steps": self.env_steps,
+            "design_index": self.design_index,
+            "design_steps": self.design_steps,
+            "designs": self.designs_json,
+            "scores": list(self.scores),
+            "leaderboard": self.leaderboard.state_dict(),
+            "trainer": self.trainer.state_dict(),
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.env_steps = int(state["env_steps"])
+        self.design_index = int(state["design_index"])
+        self.design_steps = int(state["design_steps"])
+        self.designs_json = list(state["designs"])
+        self.designs = [self.trainer.ctx.space.from_json(d) for d in self.designs_json]
+        self.scores = [float(s) for s in state["scores"]]
+        self.leaderboard.load_state_dict(state["leaderboard"])
+        self.trainer.load_state_dict(state["trainer"])
+
+    def result(self, ctx: RunContext) -> RunResult:
+        top = self.leaderboard.top()
+        if not top:
+            raise ConfigError("random_search finished without scoring a design; raise algorithm.total_steps.")
+        return RunResult(best_design=top[0][0], best_score=top[0][1], top_designs=top,
+                         extra={"design_scores": self.scores})

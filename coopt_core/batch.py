@@ -1,0 +1,175 @@
+"""Batched stepping of many different designs at once.
+
+A :class:`DesignBatchEnv` steps ``n`` environments, one per design, whose observation and action
+sizes may differ. Observations and actions are padded to the largest size; masks say which entries
+are real. Environments reset automatically at the end of an episode; finished episodes' returns
+and lengths are reported per design, with an ``unstable`` flag where the simulator diverged.
+"""
+
+from __future__ import annotations
+
+import abc
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from coopt_core.design_space import Design
+
+
+@dataclass
+class EpisodeRecord:
+    """One finished episode.
+
+    Attributes:
+        index: Which design of the batch (0..n-1).
+        ret: Undiscounted return.
+        length: Number of steps.
+        unstable: Whether it ended because the simulation became unstable.
+    """
+
+    index: int
+    ret: float
+    length: int
+    unstable: bool = False
+
+
+@dataclass
+class BatchStep:
+    """The result of :meth:`DesignBatchEnv.step`; arrays have a leading batch dimension ``n``."""
+
+    obs: np.ndarray
+    reward: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+    final_obs: np.ndarray
+    """Observation that ended the episode where ``terminated | truncated`` (for bootstrapping), else ``obs``."""
+    episodes: list[EpisodeRecord] = field(default_factory=list)
+
+
+class DesignBatchEnv(abc.ABC):
+    """Steps ``n`` designs at once with padded observations/actions and auto-reset.
+
+    Attributes:
+        designs: The designs, in batch order.
+        features: Their design features, shape ``(n, feature_dim)``.
+        obs_mask: ``(n, obs_dim)`` booleans, True where an observation entry is real.
+        act_mask: ``(n, act_dim)`` booleans, True where an action entry is real.
+    """
+
+    designs: list[Design]
+    features: np.ndarray
+    obs_mask: np.ndarray
+    act_mask: np.ndarray
+
+    @property
+    def num_envs(self) -> int:
+        """Number of designs in the batch."""
+        return len(self.designs)
+
+    @property
+    def obs_dim(self) -> int:
+        """Padded observation size."""
+        return int(self.obs_mask.shape[1])
+
+    @property
+    def act_dim(self) -> int:
+        """Padded action size."""
+        return int(self.act_mask.shape[1])
+
+    @abc.abstractmethod
+    def reset(self, seed: int | None = None) -> np.ndarray:
+        """Reset every environment; return padded observations ``(n, obs_dim)``."""
+
+    @abc.abstractmethod
+    def step(self, actions: np.ndarray) -> BatchStep:
+        """Apply padded actions ``(n, act_dim)`` in [-1, 1] (padding ignored) and auto-reset finished envs."""
+
+    def close(self) -> None:
+        """Release worker processes or native resources."""
+
+
+class SerialDesignBatchEnv(DesignBatchEnv):
+    """Steps a list of ``gymnasium.Env`` in this process (the reference implementation).
+
+    Actions arrive in [-1, 1] and are rescaled to each env's Box bounds. An env whose ``info``
+    contains ``unstable=True`` (or whose observation is not finite) ends its episode flagged.
+
+    Args:
+        envs: One environment per design.
+        designs: The designs.
+        features: The designs' feature vectors.
+        seed: Seed of the first reset.
+    """
+
+    def __init__(
+        self,
+        envs: Sequence[gym.Env],
+        designs: Sequence[Design],
+        features: Sequence[np.ndarray],
+        seed: int | None = None,
+    ) -> None:
+        self.envs = list(envs)
+        self.designs = list(designs)
+        self.features = np.stack([np.asarray(f, dtype=np.float32) for f in features])
+        obs_sizes = [int(np.prod(e.observation_space.shape)) for e in self.envs]
+        act_sizes = [int(np.prod(e.action_space.shape)) for e in self.envs]
+        self.obs_mask = np.arange(max(obs_sizes))[None, :] < np.array(obs_sizes)[:, None]
+        self.act_mask = np.arange(max(act_sizes))[None, :] < np.array(act_sizes)[:, None]
+        self._seed = seed
+        self._returns = np.zeros(len(self.envs))
+        self._lengths = np.zeros(len(self.envs), dtype=np.int64)
+        self._obs = np.zeros(self.obs_mask.shape, dtype=np.float32)
+
+    def _put(self, i: int, obs: Any) -> None:
+        flat = np.asarray(obs, dtype=np.float32).reshape(-1)
+        self._obs[i, : flat.size] = flat
+
+    def reset(self, seed: int | None = None) -> np.ndarray:
+        seed = self._seed if seed is None else seed
+        for i, env in enumerate(self.envs):
+            obs, _ = env.reset(seed=None if seed is None else seed + i)
+            self._put(i, obs)
+        self._returns[:] = 0
+        self._lengths[:] = 0
+        return self._obs.copy()
+
+    def step(self, actions: np.ndarray) -> BatchStep:
+        actions = np.asarray(actions, dtype=np.float64)
+        n = len(self.envs)
+        reward = np.zeros(n, dtype=np.float32)
+        terminated = np.zeros(n, dtype=bool)
+        truncated = np.zeros(n, dtype=bool)
+        final_obs = np.zeros_like(self._obs)
+        episodes: list[EpisodeRecord] = []
+        for i, env in enumerate(self.envs):
+            space = env.action_space
+            a = np.clip(actions[i, : int(self.act_mask[i].sum())], -1.0, 1.0)
+            if isinstance(space, gym.spaces.Box):
+                a = space.low + (a + 1.0) * 0.5 * (space.high - space.low)
+            obs, r, term, trunc, info = env.step(a.reshape(space.shape))
+            unstable = bool(info.get("unstable", False)) or not np.all(np.isfinite(obs))
+            if not np.isfinite(r):
+                r, unstable = 0.0, True
+            reward[i] = r
+            self._returns[i] += r
+            self._lengths[i] += 1
+            terminated[i] = bool(term) or unstable
+            truncated[i] = bool(trunc) and not terminated[i]
+            if terminated[i] or truncated[i]:
+                flat = np.nan_to_num(np.asarray(obs, dtype=np.float32).reshape(-1))
+                final_obs[i, : flat.size] = flat
+                episodes.append(EpisodeRecord(i, float(self._returns[i]), int(self._lengths[i]), unstable))
+                self._returns[i] = 0
+                self._lengths[i] = 0
+                obs, _ = env.reset()
+            self._put(i, obs)
+            if not (terminated[i] or truncated[i]):
+                final_obs[i] = self._obs[i]
+        return BatchStep(self._obs.copy(), reward, terminated, truncated, final_obs, episodes)
+
+    def close(self) -> None:
+        for env in self.envs:
+            env.close()

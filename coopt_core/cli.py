@@ -1,0 +1,386 @@
+"""The ``coopt`` command line: ``run``, ``list``, ``resume``, ``eval``, ``report``, ``compare``.
+
+``coopt run`` is Hydra: the dispatcher validates component names (with "Did you mean ...?"), fills
+in the components a space or simulator asks for by default, rewrites ``sys.argv`` and calls the
+``hydra.main`` function, so multirun, ``--help``, ``--cfg`` and ``--info`` keep working.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig
+
+from coopt_core import hydra_support
+from coopt_core.algorithm import RunResult
+from coopt_core.errors import CooptError, IncompatibleComponentsError, unknown_name
+from coopt_core.hookspecs import COMPONENT_LABELS
+from coopt_core.registry import Registry, get_registry
+
+# What `coopt run` with no arguments runs: beacon placement on a built-in floor plan.
+DEFAULT_EXPERIMENT = ["+space=beacon_grid"]
+DEFAULT_PLUGIN_HINT = "The default experiment comes with the 'beacons' plugin: pip install -e plugins/beacons."
+GROUP_ORDER = ("space", "sim", "task", "algorithm", "trainer", "distribution", "controller")
+HYDRA_VALUE_FLAGS = {"--cfg", "-c", "--package", "-p", "--config-path", "-cp", "--config-name", "-cn",
+                     "--config-dir", "-cd", "--experimental-rerun"}
+HYDRA_INFO_VALUES = {"all", "config", "defaults", "defaults-tree", "plugins", "searchpath"}
+OVERRIDE = re.compile(r"^(\+\+|\+|~)?([A-Za-z_][A-Za-z0-9_]*)=(.*)$")
+
+hydra_support.register_resolvers()
+
+
+class _State:
+    task_started = False
+    multirun = False
+    failures: list[str] = []
+
+
+# -- run -------------------------------------------------------------------------------------
+def _split_hydra_args(args: Sequence[str]) -> tuple[list[str], list[str]]:
+    flags: list[str] = []
+    overrides: list[str] = []
+    it = iter(range(len(args)))
+    skip = False
+    for i in it:
+        if skip:
+            skip = False
+            continue
+        arg = args[i]
+        if arg.startswith("-") and "=" not in arg.split("-", 2)[-1][:1]:
+            flags.append(arg)
+            nxt = args[i + 1] if i + 1 < len(args) else None
+            if nxt is not None and (arg in HYDRA_VALUE_FLAGS or (arg in ("--info", "-i") and nxt in HYDRA_INFO_VALUES)):
+                flags.append(nxt)
+                skip = True
+        else:
+            overrides.append(arg)
+    return flags, overrides
+
+
+def _sweep_values(value: str) -> list[str] | None:
+    """The option names in ``a`` or ``a,b``; None for other sweep syntax (left to Hydra)."""
+    if re.fullmatch(r"[A-Za-z0-9_\-]+(,[A-Za-z0-9_\-]+)*", value):
+        return value.split(",")
+    return None
+
+
+def resolve_components(overrides: list[str], registry: Registry) -> list[str]:
+    """Validate component overrides and add the default components of the chosen space and simulator.
+
+    Args:
+        overrides: Hydra overrides as typed by the user.
+        registry: The plugin registry.
+
+    Returns:
+        The overrides to hand to Hydra.
+
+    Raises:
+        UnknownComponentError: For a name no plugin registers.
+        IncompatibleComponentsError: For a simulator that cannot simulate the space.
+    """
+    chosen: dict[str, list[str]] = {}
+    out: list[str] = []
+    for o in overrides:
+        m = OVERRIDE.match(o)
+        if m and m.group(2) == "budget" and m.group(1) is None:
+            budgets = budget_names()
+            for b in _sweep_values(m.group(3)) or []:
+                if b not in budgets:
+                    raise unknown_name("budget", b, budgets)
+        if m and m.group(2) in GROUP_ORDER and m.group(1) != "~":
+            group, value = m.group(2), m.group(3)
+            values = _sweep_values(value)
+            if values is not None:
+                for v in values:
+                    registry.get(group, v) if v in registry.components[group] else _raise_unknown(registry, group, v)
+                chosen[group] = values
+            out.append(f"+{group}={value}" if m.group(1) in (None, "") else o)
+        else:
+            out.append(o)
+    if "space" not in chosen:
+        if "beacon_grid" not in registry.components["space"]:
+            raise CooptError(
+                "No design space given and the default experiment's space 'beacon_grid' is not installed. "
+                f"{DEFAULT_PLUGIN_HINT} Or name a space with '+space=NAME'; installed: "
+                f"{', '.join(registry.names('space')) or '(none)'}."
+            )
+        out = DEFAULT_EXPERIMENT + out
+        chosen["space"] = ["beacon_grid"]
+    spaces = [registry.get("space", s) for s in chosen["space"]]
+    kinds = {s.kind for s in spaces}
+    if len(kinds) > 1 and "sim" not in chosen:
+        raise IncompatibleComponentsError(
+            f"The spaces {chosen['space']} produce different kinds of design ({sorted(str(k) for k in kinds)}); "
+            "sweep them in separate runs or name the simulator with '+sim=NAME'."
+        )
+    space = spaces[0]
+    compatible = registry.compatible_simulators(space.name)
+    if "sim" in chosen:
+        for s in spaces:
+            ok = registry.compatible_simulators(s.name)
+            for sim in chosen["sim"]:
+                if sim not in ok:
+                    raise IncompatibleComponentsError(
+                        f"Simulator '{sim}' cannot simulate design space '{s.name}' (it produces '{s.kind}' "
+                        f"designs; '{sim}' accepts {list(registry.get('sim', sim).accepts)}). Simulators for "
+                        f"'{s.name}': {', '.join(ok) or '(none installed)'}."
+                    )
+    else:
+        preferred = space.defaults.get("sim")
+        if preferred in compatible:
+            pick = preferred
+        elif len(compatible) == 1:
+            pick = compatible[0]
+        elif not compatible:
+            raise IncompatibleComponentsError(
+                f"No installed simulator accepts the '{space.kind}' designs of space '{space.name}'. Installed "
+                f"simulators: {', '.join(registry.names('sim')) or '(none)'}; install a plugin that simulates "
+                f"'{space.kind}' designs."
+            )
+        else:
+            raise IncompatibleComponentsError(
+                f"Several simulators accept the designs of space '{space.name}': {', '.join(compatible)}. "
+                "Choose one with '+sim=NAME'."
+            )
+        out.append(f"+sim={pick}")
+        chosen["sim"] = [pick]
+    defaults: dict[str, str] = {}
+    for comp in (registry.get("sim", chosen["sim"][0]), space):  # the space's choices win
+        defaults.update(comp.defaults)
+    for group in GROUP_ORDER[2:]:
+        if group not in chosen and group in defaults and defaults[group] in registry.components[group]:
+            out.append(f"+{group}={defaults[group]}")
+    if not any(OVERRIDE.match(o) and OVERRIDE.match(o).group(2) == "algorithm" for o in out):  # type: ignore[union-attr]
+        raise CooptError(
+            f"Space '{space.name}' names no default algorithm; choose one with '+algorithm=NAME' from "
+            f"{', '.join(registry.names('algorithm'))}."
+        )
+    return out
+
+
+def budget_names() -> list[str]:
+    """The options of the ``budget`` group."""
+    from importlib.resources import files
+
+    return sorted(p.name[:-5] for p in files("coopt_conf.budget").iterdir() if p.name.endswith(".yaml"))
+
+
+def _raise_unknown(registry: Registry, group: str, value: str) -> None:
+    registry.get(group, value)
+
+
+@hydra.main(version_base="1.3", config_path="pkg://coopt_conf", config_name="config")
+def _hydra_entry(cfg: DictConfig) -> None:
+    _State.task_started = True
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    from coopt_core.runner import Run
+
+    try:
+        result = Run(cfg, run_dir).execute()
+    except CooptError as exc:
+        if _State.multirun:
+            _State.failures.append(f"{run_dir}: {exc}")
+            print(f"coopt: error in {run_dir}: {exc}", file=sys.stderr)
+            return
+        print(f"coopt: error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    assert result is not None
+    print_result(run_dir, result)
+
+
+def print_result(run_dir: Path, result: RunResult) -> None:
+    """The final summary of a run on the terminal."""
+    from coopt_core.runner import read_summary
+
+    summary = read_summary(run_dir) or {}
+    design = summary.get("best_design")
+    text = str(design)
+    if len(text) > 160:
+        text = text[:157] + "..."
+    print(f"\n[coopt] run finished in {summary.get('wall_time_s', float('nan')):.1f} s")
+    print(f"[coopt]   {result.score_name}: {result.best_score:.6g}")
+    for key, value in (summary.get("metrics") or {}).items():
+        print(f"[coopt]   {key}: {value}")
+    print(f"[coopt]   best design: {text}")
+    plots = sorted(p.name for p in (run_dir / "plots").glob("*.png")) if (run_dir / "plots").exists() else []
+    if plots:
+        print(f"[coopt]   plots: {', '.join(plots)}")
+    print(f"[coopt]   run directory: {run_dir}")
+
+
+def cmd_run(args: list[str]) -> int:
+    """``coopt run [+space=X +sim=Y ...]``."""
+    registry = get_registry()
+    hydra_support.install(registry.config_dirs())
+    flags, overrides = _split_hydra_args(args)
+    informational = any(f in ("--help", "-h", "--hydra-help", "--info", "-i", "--cfg", "-c", "--version")
+                        for f in flags)
+    if not (informational and not overrides):
+        overrides = resolve_components(overrides, registry)
+    _State.multirun = any(f in ("-m", "--multirun") for f in flags)
+    _State.task_started = False
+    _State.failures = []
+    sys.argv = ["coopt run", *flags, *overrides]
+    try:
+        _hydra_entry()
+    except SystemExit as exc:
+        if exc.code not in (0, None) and not _State.task_started:
+            return 2  # Hydra has printed why the config does not compose
+        raise
+    return 2 if _State.failures else 0
+
+
+# -- other commands --------------------------------------------------------------------------
+def cmd_list(args: list[str]) -> int:
+    """``coopt list``: every registered component, its plugin and a description."""
+    argparse.ArgumentParser(prog="coopt list", description="List registered components.").parse_args(args)
+    registry = get_registry()
+    for group in GROUP_ORDER:
+        table = registry.components[group]
+        print(f"{COMPONENT_LABELS[group]}s (+{group}=NAME):")
+        if not table:
+            print("  (none installed)")
+        width = max((len(n) for n in table), default=0)
+        pwidth = max((len(c.plugin) for c in table.values()), default=0)
+        for name in sorted(table):
+            c = table[name]
+            extra = ""
+            if group == "space" and c.kind:
+                extra = f" [{c.kind}]"
+            elif c.accepts:
+                extra = f" [accepts: {', '.join(c.accepts)}]"
+            print(f"  {name:<{width}}  {c.plugin:<{pwidth}}  {c.description}{extra}")
+        print()
+    if registry.broken:
+        print("plugins that failed to load:")
+        for b in registry.broken:
+            print(f"  {b.name}: {b.reason}")
+    if registry.disabled:
+        print(f"disabled by COOPT_DISABLE_PLUGINS: {', '.join(sorted(registry.disabled))}")
+    return 0
+
+
+def _run_dir_arg(prog: str, args: list[str], help_text: str) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog=prog, description=help_text)
+    parser.add_argument("run_dir", type=Path, help="a run directory (holds config.yaml)")
+    ns = parser.parse_args(args)
+    if not ns.run_dir.is_dir():
+        raise CooptError(f"Run directory '{ns.run_dir}' does not exist.")
+    return ns
+
+
+def cmd_resume(args: list[str]) -> int:
+    """``coopt resume RUN_DIR``: continue a killed run from its last checkpoint."""
+    from coopt_core.runner import Run, load_run_config
+
+    ns = _run_dir_arg("coopt resume", args, "Continue a run from its last checkpoint.")
+    hydra_support.register_resolvers()
+    result = Run(load_run_config(ns.run_dir), ns.run_dir).execute(resume=True)
+    assert result is not None
+    print_result(ns.run_dir, result)
+    return 0
+
+
+def cmd_eval(args: list[str]) -> int:
+    """``coopt eval RUN_DIR``: re-evaluate the final design and controller."""
+    from coopt_core.checkpoint import write_json
+    from coopt_core.runner import Run, load_run_config
+
+    ns = _run_dir_arg("coopt eval", args, "Re-evaluate a run's final design and controller.")
+    ctx, algo = Run(load_run_config(ns.run_dir), ns.run_dir).load_finished()
+    out = algo.evaluate(ctx)
+    write_json(ns.run_dir / "eval.json", out)
+    for key, value in out.items():
+        print(f"{key}: {value}")
+    print(f"written: {ns.run_dir / 'eval.json'}")
+    return 0
+
+
+def cmd_report(args: list[str]) -> int:
+    """``coopt report RUN_DIR``: redraw a run's plots."""
+    from coopt_core.runner import Run, load_run_config, read_summary
+
+    ns = _run_dir_arg("coopt report", args, "Redraw a run's plots from its files.")
+    run = Run(load_run_config(ns.run_dir), ns.run_dir)
+    summary = read_summary(ns.run_dir)
+    drawn = []
+    if summary is not None:
+        ctx, algo = run.load_finished()
+        result = RunResult(ctx.space.from_json(summary["best_design"]), float(summary["best_score"]),
+                           summary.get("score_name", "return"))
+        algo.write_artifacts(ctx, result)
+        unit = algo.progress_unit
+    else:
+        unit = "iterations"
+    drawn = run.report(unit)
+    for path in sorted((ns.run_dir / "plots").glob("*")) if (ns.run_dir / "plots").exists() else drawn:
+        print(path)
+    return 0
+
+
+def cmd_compare(args: list[str]) -> int:
+    """``coopt compare DIR...``: one table (CSV, markdown) and a plot over runs or sweeps."""
+    from coopt_core.compare import compare
+
+    parser = argparse.ArgumentParser(prog="coopt compare", description="Aggregate runs into a table and a plot.")
+    parser.add_argument("dirs", nargs="+", type=Path, help="run directories or sweep directories")
+    parser.add_argument("--out", type=Path, default=None, help="where to write compare.csv/.md/.png")
+    ns = parser.parse_args(args)
+    table = compare(ns.dirs, ns.out)
+    print(table)
+    return 0
+
+
+COMMANDS: dict[str, Callable[[list[str]], int]] = {
+    "run": cmd_run,
+    "list": cmd_list,
+    "resume": cmd_resume,
+    "eval": cmd_eval,
+    "report": cmd_report,
+    "compare": cmd_compare,
+}
+
+USAGE = """usage: coopt COMMAND [ARGS]
+
+Co-optimization of robot design and control.
+
+commands:
+  run [+space=X +sim=Y ...]   run an experiment (Hydra overrides; -m for sweeps); no arguments:
+                              the default experiment (beacon placement on a built-in floor plan)
+  list                        registered design spaces, simulators, tasks, algorithms, ...
+  resume RUN_DIR              continue a killed run from its last checkpoint
+  eval RUN_DIR                re-evaluate a run's final design and controller
+  report RUN_DIR              redraw a run's plots
+  compare DIR...              aggregate runs or sweeps into a table and a plot
+
+'coopt run --help' shows the config; docs: docs/architecture.md, docs/plugins.md."""
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; returns the exit code (2 for user errors, with a one-paragraph message)."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    if not args or args[0] in ("-h", "--help", "help"):
+        print(USAGE)
+        return 0
+    cmd, rest = args[0], args[1:]
+    try:
+        if cmd not in COMMANDS:
+            raise unknown_name("command", cmd, COMMANDS, "Run 'coopt --help'.")
+        return COMMANDS[cmd](rest)
+    except CooptError as exc:
+        print(f"coopt: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+
+
+def console() -> None:
+    """The ``coopt`` console script."""
+    sys.exit(main())
+
+

@@ -1,0 +1,135 @@
+"""``coopt compare``: aggregate finished runs (or whole sweeps) into one table and a plot."""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from omegaconf import OmegaConf
+
+from coopt_core.errors import CooptError
+from coopt_core.metrics import read_metrics
+from coopt_core.runner import read_summary
+
+IGNORED_KEYS = {"seed", "hydra", "progress", "threads"}
+
+
+def find_runs(dirs: Sequence[Path]) -> list[Path]:
+    """Every run directory (one holding ``summary.json``) at or below ``dirs``."""
+    runs: list[Path] = []
+    for d in dirs:
+        d = Path(d)
+        if not d.exists():
+            raise CooptError(f"'{d}' does not exist; give run directories or sweep directories.")
+        runs.extend(sorted(p.parent for p in d.rglob("summary.json")))
+    if not runs:
+        raise CooptError(f"No finished runs (summary.json) under {', '.join(str(d) for d in dirs)}.")
+    return list(dict.fromkeys(runs))
+
+
+def _flat(cfg: Any, prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    if isinstance(cfg, dict):
+        for k, v in cfg.items():
+            if k in IGNORED_KEYS and not prefix:
+                continue
+            out.update(_flat(v, f"{prefix}{k}."))
+    else:
+        out[prefix[:-1]] = cfg
+    return out
+
+
+def _config(run: Path) -> dict[str, Any]:
+    path = run / "config.yaml"
+    if not path.exists():
+        return {}
+    data = OmegaConf.to_container(OmegaConf.load(path), resolve=False)
+    return _flat(data) if isinstance(data, dict) else {}
+
+
+def compare(dirs: Sequence[Path], out: Path | None = None) -> str:
+    """Build the comparison of the runs under ``dirs``.
+
+    Runs whose configs differ only in ``seed`` form one group; each group gets mean ± std of the final
+    score over its seeds. Writes ``compare.csv``, ``compare.md`` and ``compare.png`` into ``out``
+    (default: the first directory).
+
+    Returns:
+        The markdown table.
+    """
+    runs = find_runs(dirs)
+    configs = {r: _config(r) for r in runs}
+    keys = sorted({k for c in configs.values() for k in c})
+    varying = [k for k in keys if len({str(configs[r].get(k)) for r in runs}) > 1]
+    groups: dict[tuple[str, ...], list[Path]] = {}
+    for r in runs:
+        groups.setdefault(tuple(str(configs[r].get(k)) for k in varying), []).append(r)
+    rows = []
+    for key, members in groups.items():
+        summaries = [read_summary(m) or {} for m in members]
+        scores = [float(s["best_score"]) for s in summaries if "best_score" in s]
+        mean = sum(scores) / len(scores) if scores else float("nan")
+        std = math.sqrt(sum((x - mean) ** 2 for x in scores) / len(scores)) if scores else float("nan")
+        first = summaries[0]
+        rows.append({
+            **{"space": first.get("space"), "sim": first.get("sim"), "algorithm": first.get("algorithm")},
+            **dict(zip(varying, key)),
+            "score": first.get("score_name", "score"),
+            "mean": mean, "std": std, "runs": len(members),
+            "seeds": ",".join(str(s.get("seed")) for s in summaries),
+            "wall_time_s": sum(float(s.get("wall_time_s", 0)) for s in summaries) / max(1, len(summaries)),
+            "_members": members,
+        })
+    rows.sort(key=lambda r: -r["mean"] if r["mean"] == r["mean"] else math.inf)
+    columns = list(dict.fromkeys(["space", "sim", "algorithm", *varying, "score", "mean", "std", "runs", "seeds",
+                                  "wall_time_s"]))
+    out = Path(out) if out is not None else Path(dirs[0])
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "compare.csv", "w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(columns)
+        for row in rows:
+            writer.writerow([row.get(c) for c in columns])
+
+    def fmt(v: Any) -> str:
+        return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+    md = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    md += ["| " + " | ".join(fmt(row.get(c)) for c in columns) + " |" for row in rows]
+    table = "\n".join(md)
+    (out / "compare.md").write_text(table + "\n")
+    _plot(rows, varying, out / "compare.png")
+    return table
+
+
+def _plot(rows: list[dict[str, Any]], varying: list[str], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax_bar, ax_curve) = plt.subplots(1, 2, figsize=(11, 3.8))
+    labels = [", ".join(f"{k.split('.')[-1]}={row.get(k)}" for k in varying) or str(row["algorithm"]) for row in rows]
+    ax_bar.barh(range(len(rows)), [r["mean"] for r in rows], xerr=[r["std"] for r in rows], color="#4c72b0")
+    ax_bar.set_yticks(range(len(rows)), labels, fontsize=8)
+    ax_bar.invert_yaxis()
+    ax_bar.set_xlabel(f"final {rows[0]['score']} (mean ± std over seeds)")
+    for row, label in zip(rows, labels):
+        for i, member in enumerate(row["_members"]):
+            recs = list(read_metrics(member / "metrics.jsonl"))
+            key = next((k for k in ("return_mean", "loss") if any(k in r for r in recs)), None)
+            if key is None:
+                continue
+            xs = [r.get("progress", r["iteration"]) for r in recs if key in r]
+            ys = [r[key] for r in recs if key in r]
+            ax_curve.plot(xs, ys, lw=1, alpha=0.8, label=label if i == 0 else None)
+            ax_curve.set_ylabel(key)
+    ax_curve.set_xlabel("progress")
+    if ax_curve.lines:
+        ax_curve.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,94 @@
+"""pluggy hook specifications: what a coopt plugin can contribute.
+
+A plugin is a module (or object) with functions marked ``@coopt_core.hookimpl`` and named like the
+specs below, exposed through the ``coopt`` entry-point group::
+
+    [project.entry-points.coopt]
+    my_plugin = "my_package.plugin"
+
+Each ``register_*`` hook receives a ``register`` callable::
+
+    register(factory, name="my_space", description="One line.", defaults={...})
+
+``factory`` is a class or function whose keyword arguments are the component's config parameters.
+``defaults`` (optional, spaces and simulators) names the components a run uses when the command line
+does not, e.g. ``{"algorithm": "coopt", "trainer": "ppo"}``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import pluggy
+
+PROJECT = "coopt"
+hookspec = pluggy.HookspecMarker(PROJECT)
+hookimpl = pluggy.HookimplMarker(PROJECT)
+
+Register = Callable[..., None]
+
+
+@hookspec
+def register_design_spaces(register: Register) -> None:
+    """Register :class:`~coopt_core.design_space.DesignSpace` factories."""
+
+
+@hookspec
+def register_simulators(register: Register) -> None:
+    """Register :class:`~coopt_core.simulator.Simulator` factories."""
+
+
+@hookspec
+def register_tasks(register: Register) -> None:
+    """Register :class:`~coopt_core.task.Task` factories."""
+
+
+@hookspec
+def register_controllers(register: Register) -> None:
+    """Register :class:`~coopt_core.controller.Controller` factories."""
+
+
+@hookspec
+def register_distributions(register: Register) -> None:
+    """Register :class:`~coopt_core.distribution.DesignDistribution` factories."""
+
+
+@hookspec
+def register_trainers(register: Register) -> None:
+    """Register :class:`~coopt_core.trainer.ControllerTrainer` factories."""
+
+
+@hookspec
+def register_algorithms(register: Register) -> None:
+    """Register :class:`~coopt_core.algorithm.Algorithm` factories."""
+
+
+@hookspec
+def register_config_dirs() -> list[str]:  # type: ignore[empty-body]
+    """Return Hydra search-path entries holding this plugin's config groups, e.g. ``["pkg://my_pkg.conf"]``."""
+
+
+def component_hooks() -> dict[str, str]:
+    """Map each component type (also its config group) to the hook that registers it."""
+    return {
+        "space": "register_design_spaces",
+        "sim": "register_simulators",
+        "task": "register_tasks",
+        "controller": "register_controllers",
+        "distribution": "register_distributions",
+        "trainer": "register_trainers",
+        "algorithm": "register_algorithms",
+    }
+
+
+COMPONENT_LABELS: dict[str, str] = {
+    "space": "design space",
+    "sim": "simulator",
+    "task": "task",
+    "controller": "controller",
+    "distribution": "design distribution",
+    "trainer": "trainer",
+    "algorithm": "algorithm",
+}
+

@@ -1,0 +1,87 @@
+"""Generic plots of a run's ``metrics.jsonl`` (plugins add their own in ``write_artifacts``)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+from coopt_core.metrics import read_metrics
+
+PREFERRED = ("return_mean", "return_max", "loss", "rmse", "entropy", "expected_beacons", "dist_loss")
+SKIP = {"iteration", "wall_time", "env_steps", "progress"}
+
+
+def _numeric_series(records: list[dict[str, Any]]) -> dict[str, list[tuple[float, float]]]:
+    series: dict[str, list[tuple[float, float]]] = {}
+    for rec in records:
+        x = rec.get("progress", rec.get("iteration", 0))
+        for key, value in rec.items():
+            if key in SKIP or isinstance(value, bool) or not isinstance(value, (int, float)):
+                continue
+            if math.isfinite(value):
+                series.setdefault(key, []).append((float(x), float(value)))
+    return series
+
+
+def plot_metrics(run_dir: Path, unit: str = "iterations", max_panels: int = 6) -> Path | None:
+    """Draw the main scalar metrics against progress into ``plots/metrics.png``; return its path."""
+    records = list(read_metrics(run_dir / "metrics.jsonl"))
+    series = _numeric_series(records)
+    if not series:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    keys = [k for k in PREFERRED if k in series] + sorted(k for k in series if k not in PREFERRED)
+    keys = keys[:max_panels]
+    cols = min(3, len(keys))
+    rows = math.ceil(len(keys) / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.0 * rows), squeeze=False)
+    for ax, key in zip(axes.flat, keys):
+        xs, ys = zip(*series[key])
+        ax.plot(xs, ys, lw=1.5)
+        ax.set_title(key)
+        ax.set_xlabel(unit)
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(keys):]:
+        ax.axis("off")
+    fig.tight_layout()
+    out = run_dir / "plots" / "metrics.png"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def plot_sampled_returns(run_dir: Path, bins: int = 30) -> Path | None:
+    """Histogram of the returns of sampled designs over training (the thesis's figure 3.3 style)."""
+    records = list(read_metrics(run_dir / "metrics.jsonl"))
+    points = [
+        (rec.get("progress", i), r)
+        for i, rec in enumerate(records)
+        for r in rec.get("sampled_returns", []) or []
+        if r is not None
+    ]
+    if len(points) < 2:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    xs, ys = np.array(points, dtype=float).T
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    ax.hist2d(xs, ys, bins=bins, cmap="viridis")
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("return of sampled design")
+    ax.set_title("Returns of designs sampled over training")
+    fig.tight_layout()
+    out = run_dir / "plots" / "sampled_returns.png"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out

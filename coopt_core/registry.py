@@ -1,0 +1,290 @@
+"""The plugin registry: loads entry points, collects components, builds them from configs.
+
+Modelled on pluggy's host examples and simonw/llm: the core defines hooks; every plugin -- the
+built-in ones under ``plugins/`` exactly like third-party packages -- implements ``register_*`` hooks.
+A plugin that fails to import or whose hooks are malformed is reported by name and skipped; the
+others keep working. ``COOPT_DISABLE_PLUGINS=a,b`` skips chosen plugins.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import inspect
+import os
+import types
+import typing
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import pluggy
+from omegaconf import DictConfig, ListConfig, OmegaConf
+
+from coopt_core import hookspecs
+from coopt_core.errors import ConfigError, CooptError, did_you_mean, unknown_name
+
+DISABLE_ENV = "COOPT_DISABLE_PLUGINS"
+
+
+@dataclass
+class Component:
+    """A registered component.
+
+    Attributes:
+        type: The component type (``space``, ``sim``, ...), also its config group.
+        name: Its registered name, also its config option.
+        factory: The class or function that builds it from keyword parameters.
+        plugin: The name of the plugin that registered it.
+        description: One line for ``coopt list``.
+        defaults: Components a run uses with it when the command line names none (spaces, simulators).
+    """
+
+    type: str
+    name: str
+    factory: Callable[..., Any]
+    plugin: str
+    description: str = ""
+    defaults: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def kind(self) -> str | None:
+        """The design kind a space produces (a class attribute, read without building the space)."""
+        return getattr(self.factory, "kind", None) or None
+
+    @property
+    def accepts(self) -> tuple[str, ...]:
+        """The design kinds a simulator or distribution accepts."""
+        return tuple(getattr(self.factory, "accepts", ()) or ())
+
+
+@dataclass
+class BrokenPlugin:
+    """A plugin that could not be loaded, and why."""
+
+    name: str
+    reason: str
+
+
+class Registry:
+    """All components contributed by the installed plugins.
+
+    Args:
+        plugins: Extra plugin objects or modules to register (tests, embedding); by default only the
+            ``coopt`` entry points are loaded.
+        load_entry_points: Whether to load the installed entry points.
+    """
+
+    def __init__(self, plugins: Iterable[Any] = (), load_entry_points: bool = True) -> None:
+        self.pm = pluggy.PluginManager(hookspecs.PROJECT)
+        self.pm.add_hookspecs(hookspecs)
+        self.components: dict[str, dict[str, Component]] = {t: {} for t in hookspecs.component_hooks()}
+        self.broken: list[BrokenPlugin] = []
+        self.disabled = {p.strip() for p in os.environ.get(DISABLE_ENV, "").split(",") if p.strip()}
+        self._builtin_plugins()
+        if load_entry_points:
+            self._load_entry_points()
+        for plugin in plugins:
+            self._register_plugin(plugin, getattr(plugin, "__name__", repr(plugin)))
+        self._collect()
+
+    # -- loading ----------------------------------------------------------------------------
+    def _builtin_plugins(self) -> None:
+        from coopt_core import builtin_plugin
+
+        self._register_plugin(builtin_plugin, "core")
+
+    def _load_entry_points(self) -> None:
+        for ep in sorted(importlib.metadata.entry_points(group=hookspecs.PROJECT), key=lambda e: e.name):
+            if ep.name in self.disabled:
+                self.pm.set_blocked(ep.name)
+                continue
+            if self.pm.get_plugin(ep.name) is not None or self.pm.is_blocked(ep.name):
+                continue
+            try:
+                plugin = ep.load()
+            except Exception as exc:  # a broken plugin must not break the others
+                self.broken.append(BrokenPlugin(ep.name, f"import failed: {type(exc).__name__}: {exc}"))
+                continue
+            self._register_plugin(plugin, ep.name)
+
+    def _register_plugin(self, plugin: Any, name: str) -> None:
+        if name in self.disabled:
+            return
+        try:
+            self.pm.register(plugin, name=name)
+            self.pm.check_pending()
+        except Exception as exc:
+            if self.pm.is_registered(plugin):
+                self.pm.unregister(plugin)
+            self.broken.append(BrokenPlugin(name, f"bad hook: {exc}"))
+
+    def _collect(self) -> None:
+        for ctype, hook_name in hookspecs.component_hooks().items():
+            for impl in getattr(self.pm.hook, hook_name).get_hookimpls():
+                self._call_impl(impl, ctype)
+
+    def _call_impl(self, impl: pluggy.HookImpl, ctype: str) -> None:
+        plugin = impl.plugin_name
+
+        def register(
+            factory: Callable[..., Any],
+            name: str | None = None,
+            description: str = "",
+            defaults: Mapping[str, str] | None = None,
+        ) -> None:
+            cname = name or getattr(factory, "name", "") or getattr(factory, "__name__", "")
+            if not cname:
+                raise ValueError("register() needs a name")
+            if cname in self.components[ctype]:
+                other = self.components[ctype][cname].plugin
+                raise ValueError(f"{hookspecs.COMPONENT_LABELS[ctype]} '{cname}' is already registered by '{other}'")
+            desc = description or (inspect.getdoc(factory) or "").split("\n")[0]
+            self.components[ctype][cname] = Component(ctype, cname, factory, plugin, desc, dict(defaults or {}))
+
+        before = {t: dict(c) for t, c in self.components.items()}
+        try:
+            impl.function(register=register)
+        except Exception as exc:
+            self.components = before
+            self.broken.append(BrokenPlugin(plugin, f"{impl.function.__name__} failed: {type(exc).__name__}: {exc}"))
+
+    # -- queries ----------------------------------------------------------------------------
+    def get(self, ctype: str, name: str) -> Component:
+        """Look up a component by type and name, with a "Did you mean" error."""
+        if ctype not in self.components:
+            raise unknown_name("component type", ctype, self.components)
+        table = self.components[ctype]
+        if name not in table:
+            hint = ""
+            broken = [b.name for b in self.broken]
+            if broken:
+                hint = f"Plugins that failed to load: {', '.join(broken)} (see 'coopt list')."
+            raise unknown_name(hookspecs.COMPONENT_LABELS[ctype], name, table, hint)
+        return table[name]
+
+    def names(self, ctype: str) -> list[str]:
+        """Registered names of one component type."""
+        return sorted(self.components[ctype])
+
+    def config_dirs(self) -> list[str]:
+        """Hydra search-path entries contributed by plugins, in plugin order."""
+        dirs: list[str] = []
+        for result in self.pm.hook.register_config_dirs():
+            dirs.extend(result or [])
+        return dirs
+
+    def compatible_simulators(self, space_name: str) -> list[str]:
+        """Names of the simulators that accept the designs of space ``space_name``."""
+        kind = self.get("space", space_name).kind
+        return sorted(n for n, c in self.components["sim"].items() if kind in c.accepts)
+
+    # -- building ---------------------------------------------------------------------------
+    def create(self, ctype: str, name: str, params: Mapping[str, Any] | None = None, **extra: Any) -> Any:
+        """Build a registered component, checking its parameters against the factory's signature.
+
+        Args:
+            ctype: Component type.
+            name: Registered name.
+            params: Parameters from the config (checked: unknown names and wrong types are errors).
+            **extra: Arguments supplied by the framework (e.g. ``space=``), not checked.
+
+        Raises:
+            ConfigError: For an unknown parameter or a value of the wrong type.
+        """
+        comp = self.get(ctype, name)
+        params = dict(params or {})
+        check_parameters(comp, params, extra)
+        try:
+            obj = comp.factory(**extra, **params)
+        except CooptError:
+            raise
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(
+                f"Cannot build {hookspecs.COMPONENT_LABELS[ctype]} '{name}' with parameters {params}: {exc}"
+            ) from None
+        try:
+            obj.name = name
+        except AttributeError:
+            pass
+        return obj
+
+    def create_from_config(self, ctype: str, node: Any, **extra: Any) -> Any:
+        """Build the component described by a config node ``{name: ..., <params>}``."""
+        if isinstance(node, str):
+            return self.create(ctype, node, {}, **extra)
+        if isinstance(node, DictConfig):
+            data = OmegaConf.to_container(node, resolve=True)
+        else:
+            data = dict(node)
+        assert isinstance(data, dict)
+        name = data.pop("name", None)
+        if not name:
+            raise ConfigError(f"The '{ctype}' config has no 'name' key: {data}.")
+        return self.create(ctype, str(name), {k: v for k, v in data.items() if not str(k).startswith("_")}, **extra)
+
+
+def check_parameters(comp: Component, params: Mapping[str, Any], extra: Mapping[str, Any]) -> None:
+    """Reject parameters a factory does not take, and values whose type contradicts its annotations."""
+    try:
+        target = comp.factory.__init__ if inspect.isclass(comp.factory) else comp.factory
+        sig = inspect.signature(target)
+        hints = typing.get_type_hints(target)
+    except (TypeError, ValueError, NameError):
+        return
+    accepts_kwargs = any(p.kind is p.VAR_KEYWORD for p in sig.parameters.values())
+    valid = [p for p in sig.parameters if p not in ("self", *extra)]
+    for key, value in params.items():
+        if key not in sig.parameters:
+            if accepts_kwargs:
+                continue
+            raise ConfigError(
+                f"{hookspecs.COMPONENT_LABELS[comp.type].capitalize()} '{comp.name}' has no parameter "
+                f"'{key}'.{did_you_mean(key, valid)} Its parameters: {', '.join(valid) or '(none)'}."
+            )
+        if key in hints and not _value_fits(value, hints[key]):
+            raise ConfigError(
+                f"Parameter '{comp.type}.{key}' of {hookspecs.COMPONENT_LABELS[comp.type]} '{comp.name}' "
+                f"must be {_type_name(hints[key])}; got {value!r} ({type(value).__name__})."
+            )
+
+
+def _value_fits(value: Any, hint: Any) -> bool:
+    origin = typing.get_origin(hint)
+    if hint is Any:
+        return True
+    if origin in (typing.Union, types.UnionType):
+        return any(_value_fits(value, h) for h in typing.get_args(hint))
+    if hint is type(None):
+        return value is None
+    if hint is float:
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    if hint is int:
+        return isinstance(value, int) and not isinstance(value, bool)
+    if hint is bool:
+        return isinstance(value, bool)
+    if hint is str:
+        return isinstance(value, str)
+    if origin in (list, tuple, typing.Sequence) or hint in (list, tuple):
+        return isinstance(value, (list, tuple, ListConfig))
+    if origin in (dict, typing.Mapping) or hint is dict:
+        return isinstance(value, (dict, DictConfig))
+    return True
+
+
+def _type_name(hint: Any) -> str:
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        return " or ".join(_type_name(h) for h in typing.get_args(hint))
+    if hint is type(None):
+        return "null"
+    return getattr(hint, "__name__", str(hint))
+
+
+_REGISTRY: Registry | None = None
+
+
+def get_registry(refresh: bool = False) -> Registry:
+    """The process-wide registry of installed plugins (built on first use)."""
+    global _REGISTRY
+    if _REGISTRY is None or refresh:
+        _REGISTRY = Registry()
+    return _REGISTRY

@@ -1,0 +1,1 @@
+"""An example third-party coopt plugin (see docs/plugins.md)."""

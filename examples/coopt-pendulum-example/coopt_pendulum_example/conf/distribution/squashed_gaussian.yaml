@@ -1,0 +1,3 @@
+name: squashed_gaussian
+lr: 0.05
+init_std: 1.0

@@ -1,0 +1,3 @@
+name: pendulum
+max_torque: 2.0
+dt: 0.05

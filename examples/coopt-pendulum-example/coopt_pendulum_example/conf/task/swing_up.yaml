@@ -1,0 +1,2 @@
+name: swing_up
+horizon: 100

@@ -1,0 +1,10 @@
+#!/usr/bin/env bash
+# The test suite: the core's tests and every plugin's own tests.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export MUJOCO_GL=${MUJOCO_GL:-osmesa} PYOPENGL_PLATFORM=${PYOPENGL_PLATFORM:-osmesa}
+export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} MPLBACKEND=Agg
+paths=(tests examples/*/tests)
+export PYTHONPATH="$PWD/examples/coopt-pendulum-example${PYTHONPATH:+:$PYTHONPATH}"
+for p in plugins/*/tests; do [ -d "$p" ] && paths+=("$p"); done
+exec .venv/bin/python -m pytest "${paths[@]}" "$@"

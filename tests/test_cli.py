@@ -1,0 +1,141 @@
+"""The real `coopt` command line, in subprocesses, with the example plugin."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+SMOKE = ["+space=pendulum_arm", "budget=smoke", "progress=false"]
+
+
+def only_run_dir(root: Path) -> Path:
+    dirs = [p.parent for p in root.rglob("config.yaml") if ".hydra" not in p.parts]
+    assert len(dirs) == 1, dirs
+    return dirs[0]
+
+
+def assert_user_error(res: subprocess.CompletedProcess, *fragments: str) -> None:
+    assert res.returncode == 2, (res.returncode, res.stdout, res.stderr)
+    assert "Traceback" not in res.stderr + res.stdout, res.stderr
+    for frag in fragments:
+        assert frag in res.stderr, (frag, res.stderr)
+
+
+def test_list_shows_components_plugins_and_descriptions(cli):
+    res = cli("list")
+    assert res.returncode == 0, res.stderr
+    assert "pendulum_arm" in res.stdout and "pendulum_example" in res.stdout
+    assert "Joint design and control optimization" in res.stdout
+
+
+def test_smoke_run_writes_run_directory(cli):
+    res = cli("run", *SMOKE)
+    assert res.returncode == 0, res.stderr
+    run = only_run_dir(cli.cwd / "runs")
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["space"] == "pendulum_arm" and summary["sim"] == "pendulum"  # +sim= inferred
+    assert summary["trainer"] == "cem" and summary["distribution"] == "squashed_gaussian"
+    assert summary["seed"] == 0 and summary["budget"] == "smoke" and "torch" in summary["versions"]
+    assert set(summary["best_design"]) == {"length", "mass"}
+    for rel in ("config.yaml", "metrics.jsonl", "checkpoints/state.pt", "designs/best.json", "designs/top_k.json",
+                "plots/metrics.png"):
+        assert (run / rel).exists(), rel
+    record = json.loads((run / "metrics.jsonl").read_text().splitlines()[0])
+    assert {"iteration", "env_steps", "wall_time", "entropy"} <= set(record)
+    assert str(run) in res.stdout
+
+
+@pytest.mark.parametrize(
+    "args, fragments",
+    [
+        (["+space=pendulum_armm"], ["Unknown design space 'pendulum_armm'", "Did you mean 'pendulum_arm'?"]),
+        (["+space=pendulum_arm", "+sim=pendulm"], ["Unknown simulator 'pendulm'", "Did you mean 'pendulum'?"]),
+        (["+space=pendulum_arm", "+trainer=cme"], ["Unknown trainer 'cme'", "Did you mean 'cem'?"]),
+        (["+space=pendulum_arm", "+sim=other_sim"], ["cannot simulate design space 'pendulum_arm'", "pendulum"]),
+        (["+space=pendulum_arm", "budget=smoke", "trainer.population=many"],
+         ["'trainer.population'", "must be int", "'many'"]),
+        (["+space=pendulum_arm", "budget=smoke", "+trainer.popsize=3"], ["no parameter 'popsize'"]),
+        (["+space=pendulum_arm", "budget=tiny"], ["budget"]),
+        (["+space=pendulum_arm", "budget=smoke", "algorithm.total_steps=0"], ["algorithm.total_steps must be >= 1"]),
+        (["+space=lonely_space"], ["No installed simulator accepts", "lonely"]),
+    ],
+)
+def test_bad_input_is_one_clear_error(cli, args, fragments):
+    other = cli.site / "coopt_other_test.py"
+    other.write_text(
+        "from coopt_core import hookimpl, BoxDesignSpace, EpisodicSimulator\n"
+        "class Lonely(BoxDesignSpace):\n    kind = 'lonely'\n    def __init__(self):\n"
+        "        super().__init__(['x'], [0.0], [1.0])\n"
+        "class OtherSim(EpisodicSimulator):\n    accepts = ('other',)\n    def _make_env(self, *a):\n        raise NotImplementedError\n"
+        "@hookimpl\ndef register_simulators(register):\n    register(OtherSim, name='other_sim')\n"
+        "@hookimpl\ndef register_design_spaces(register):\n    register(Lonely, name='lonely_space', defaults={'algorithm': 'coopt'})\n"
+    )
+    from tests.conftest import make_dist_info
+
+    make_dist_info(cli.site, "coopt-other-test", {"other_test": "coopt_other_test"})
+    res = cli("run", *args)
+    assert_user_error(res, *fragments)
+    assert not (cli.cwd / "runs").exists() or not list((cli.cwd / "runs").rglob("summary.json"))
+
+
+def test_unknown_command(cli):
+    assert_user_error(cli("rn"), "Unknown command 'rn'", "Did you mean 'run'?")
+
+
+def test_resume_ends_where_uninterrupted_run_ends(cli, tmp_path):
+    args = ["run", *SMOKE, "algorithm.total_steps=60000", "checkpoint_every=1"]
+    full = cli(*args, "hydra.run.dir=full")
+    assert full.returncode == 0, full.stderr
+    # Start the same run and kill it hard after its second checkpoint.
+    proc = subprocess.Popen([sys.executable, "-m", "coopt_core", *args, "hydra.run.dir=killed"], cwd=cli.cwd,
+                            env=cli.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    state = cli.cwd / "killed" / "checkpoints" / "state.json"
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        if state.exists() and json.loads(state.read_text())["iteration"] >= 2:
+            break
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert not (cli.cwd / "killed" / "summary.json").exists(), "run finished before it could be killed"
+    res = cli("resume", str(cli.cwd / "killed"))
+    assert res.returncode == 0, res.stderr
+
+    def strip(run: str) -> list[dict]:
+        recs = [json.loads(x) for x in (cli.cwd / run / "metrics.jsonl").read_text().splitlines()]
+        return [{k: v for k, v in r.items() if k != "wall_time"} for r in recs]
+
+    assert strip("killed") == strip("full")
+    a = json.loads((cli.cwd / "full" / "summary.json").read_text())
+    b = json.loads((cli.cwd / "killed" / "summary.json").read_text())
+    assert a["best_score"] == b["best_score"] and a["best_design"] == b["best_design"]
+
+
+def test_sweep_then_compare_then_eval_and_report(cli):
+    res = cli("run", "-m", *SMOKE, "seed=0,1", "hydra.sweep.dir=sweep")
+    assert res.returncode == 0, res.stderr
+    runs = sorted(p.parent for p in (cli.cwd / "sweep").rglob("summary.json"))
+    assert len(runs) == 2
+    res = cli("compare", str(cli.cwd / "sweep"))
+    assert res.returncode == 0, res.stderr
+    assert "| pendulum_arm |" in res.stdout and "0,1" in res.stdout
+    for name in ("compare.csv", "compare.md", "compare.png"):
+        assert (cli.cwd / "sweep" / name).exists()
+    ev = cli("eval", str(runs[0]))
+    assert ev.returncode == 0, ev.stderr
+    assert json.loads((runs[0] / "eval.json").read_text())["score_name"] == "return"
+    (runs[0] / "plots" / "metrics.png").unlink()
+    rep = cli("report", str(runs[0]))
+    assert rep.returncode == 0, rep.stderr
+    assert (runs[0] / "plots" / "metrics.png").exists()
+
+
+def test_eval_of_missing_dir_is_user_error(cli):
+    assert_user_error(cli("eval", "nowhere"), "does not exist")
+    assert_user_error(cli("compare", "nowhere"), "does not exist")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import abc
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from coopt_core.design_space import Design
 
@@ -46,6 +46,8 @@ class Algorithm(abc.ABC):
 
     progress_unit: str = "iterations"
     name: str = ""
+    requires: ClassVar[tuple[str, ...]] = ()
+    """Config groups this algorithm builds components from (e.g. ``("trainer", "distribution")``)."""
 
     @abc.abstractmethod
     def setup(self, ctx: RunContext) -> None:

@@ -114,8 +114,8 @@ class SerialDesignBatchEnv(DesignBatchEnv):
         self.envs = list(envs)
         self.designs = list(designs)
         self.features = np.stack([np.asarray(f, dtype=np.float32) for f in features])
-        obs_sizes = [int(np.prod(e.observation_space.shape)) for e in self.envs]
-        act_sizes = [int(np.prod(e.action_space.shape)) for e in self.envs]
+        obs_sizes = [int(np.prod(e.observation_space.shape or ())) for e in self.envs]
+        act_sizes = [int(np.prod(e.action_space.shape or ())) for e in self.envs]
         self.obs_mask = np.arange(max(obs_sizes))[None, :] < np.array(obs_sizes)[:, None]
         self.act_mask = np.arange(max(act_sizes))[None, :] < np.array(act_sizes)[:, None]
         self._seed = seed
@@ -151,6 +151,7 @@ class SerialDesignBatchEnv(DesignBatchEnv):
                 a = space.low + (a + 1.0) * 0.5 * (space.high - space.low)
             obs, r, term, trunc, info = env.step(a.reshape(space.shape))
             unstable = bool(info.get("unstable", False)) or not np.all(np.isfinite(obs))
+            r = float(r)
             if not np.isfinite(r):
                 r, unstable = 0.0, True
             reward[i] = r

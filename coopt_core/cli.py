@@ -12,7 +12,6 @@ import re
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
@@ -157,11 +156,24 @@ def resolve_components(overrides: list[str], registry: Registry) -> list[str]:
     for group in GROUP_ORDER[2:]:
         if group not in chosen and group in defaults and defaults[group] in registry.components[group]:
             out.append(f"+{group}={defaults[group]}")
-    if not any(OVERRIDE.match(o) and OVERRIDE.match(o).group(2) == "algorithm" for o in out):  # type: ignore[union-attr]
+    present = {m.group(2) for m in map(OVERRIDE.match, out) if m and m.group(1) != "~"}
+    if "algorithm" not in present:
         raise CooptError(
             f"Space '{space.name}' names no default algorithm; choose one with '+algorithm=NAME' from "
             f"{', '.join(registry.names('algorithm'))}."
         )
+    algorithms = chosen.get("algorithm") or [next(
+        m.group(3) for m in map(OVERRIDE.match, out) if m and m.group(2) == "algorithm")]
+    for algo in algorithms:
+        for group in getattr(registry.get("algorithm", algo).factory, "requires", ()):
+            if group not in present:
+                wanted = defaults.get(group)
+                why = (f"the default '{wanted}' named by space '{space.name}' is not installed" if wanted
+                       else f"space '{space.name}' names no default")
+                raise CooptError(
+                    f"Algorithm '{algo}' needs a {COMPONENT_LABELS[group]} and {why}. Choose one with "
+                    f"'+{group}=NAME' from: {', '.join(registry.names(group)) or '(none installed)'}."
+                )
     return out
 
 
@@ -267,6 +279,42 @@ def cmd_list(args: list[str]) -> int:
     return 0
 
 
+def cmd_info(args: list[str]) -> int:
+    """``coopt info TYPE NAME``: a component's plugin, config and (for spaces) size and default design."""
+    import json
+
+    from omegaconf import OmegaConf
+
+    from coopt_core.config import compose_component
+
+    parser = argparse.ArgumentParser(prog="coopt info", description="Describe one registered component.")
+    parser.add_argument("type", help=f"component type: {', '.join(GROUP_ORDER)}")
+    parser.add_argument("name", help="registered name (see 'coopt list')")
+    ns = parser.parse_args(args)
+    registry = get_registry()
+    comp = registry.get(ns.type, ns.name)
+    node = compose_component(registry, ns.type, ns.name)
+    print(f"{COMPONENT_LABELS[ns.type]} '{comp.name}' from plugin '{comp.plugin}': {comp.description}")
+    if comp.defaults:
+        print("default components: " + ", ".join(f"{k}={v}" for k, v in comp.defaults.items()))
+    print("config (override as " + f"{ns.type}.KEY=VALUE):")
+    print("  " + OmegaConf.to_yaml(node).strip().replace("\n", "\n  "))
+    if ns.type == "space":
+        space = registry.create_from_config("space", node)
+        size = space.size()
+        print(f"kind: {space.kind}")
+        print(f"size: {size:,} designs" if size is not None else "size: infinite (continuous)")
+        print(f"design features: {space.feature_dim}")
+        print(f"summary: {space.describe()}")
+        text = json.dumps(space.to_json(space.default()))
+        print(f"default design: {text if len(text) < 400 else text[:397] + '...'}")
+    elif ns.type == "sim":
+        print(f"accepts design kinds: {', '.join(comp.accepts) or '(none)'}")
+        compatible = [n for n, c in registry.components["space"].items() if c.kind in comp.accepts]
+        print(f"spaces it can simulate: {', '.join(sorted(compatible)) or '(none installed)'}")
+    return 0
+
+
 def _run_dir_arg(prog: str, args: list[str], help_text: str) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog=prog, description=help_text)
     parser.add_argument("run_dir", type=Path, help="a run directory (holds config.yaml)")
@@ -341,6 +389,7 @@ def cmd_compare(args: list[str]) -> int:
 COMMANDS: dict[str, Callable[[list[str]], int]] = {
     "run": cmd_run,
     "list": cmd_list,
+    "info": cmd_info,
     "resume": cmd_resume,
     "eval": cmd_eval,
     "report": cmd_report,
@@ -355,6 +404,7 @@ commands:
   run [+space=X +sim=Y ...]   run an experiment (Hydra overrides; -m for sweeps); no arguments:
                               the default experiment (beacon placement on a built-in floor plan)
   list                        registered design spaces, simulators, tasks, algorithms, ...
+  info TYPE NAME              one component: plugin, config, and a space's size and default design
   resume RUN_DIR              continue a killed run from its last checkpoint
   eval RUN_DIR                re-evaluate a run's final design and controller
   report RUN_DIR              redraw a run's plots

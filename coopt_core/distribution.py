@@ -33,6 +33,8 @@ class DesignDistribution(torch.nn.Module, abc.ABC):
 
     accepts: ClassVar[tuple[str, ...]] = ()
     name: str = ""
+    baseline: torch.Tensor
+    baseline_ready: torch.Tensor
 
     def __init__(self, space: DesignSpace, lr: float = 0.01, baseline_decay: float = 0.9) -> None:
         super().__init__()

@@ -18,7 +18,6 @@ does not, e.g. ``{"algorithm": "coopt", "trainer": "ppo"}``.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
 
 import pluggy
 

@@ -220,7 +220,8 @@ class Registry:
         name = data.pop("name", None)
         if not name:
             raise ConfigError(f"The '{ctype}' config has no 'name' key: {data}.")
-        return self.create(ctype, str(name), {k: v for k, v in data.items() if not str(k).startswith("_")}, **extra)
+        params = {str(k): v for k, v in data.items() if not str(k).startswith("_")}
+        return self.create(ctype, str(name), params, **extra)
 
 
 def check_parameters(comp: Component, params: Mapping[str, Any], extra: Mapping[str, Any]) -> None:

@@ -7,4 +7,7 @@ export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} MPLBACKEND=Agg
 paths=(tests examples/*/tests)
 export PYTHONPATH="$PWD/examples/coopt-pendulum-example${PYTHONPATH:+:$PYTHONPATH}"
 for p in plugins/*/tests; do [ -d "$p" ] && paths+=("$p"); done
+# The core stays lint- and type-clean.
+.venv/bin/ruff check coopt_core tests examples
+.venv/bin/mypy coopt_core --no-error-summary
 exec .venv/bin/python -m pytest "${paths[@]}" "$@"

@@ -41,8 +41,8 @@ class CLI:
         self.env["OMP_NUM_THREADS"] = "1"
         self.env["HYDRA_FULL_ERROR"] = "0"
 
-    def __call__(self, *args: str, timeout: float = 240, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
-        return subprocess.run([sys.executable, "-m", "coopt_core", *args], cwd=self.cwd, env={**self.env, **(env or {})},
+    def __call__(self, *args: str, timeout: float = 240) -> subprocess.CompletedProcess:
+        return subprocess.run([sys.executable, "-m", "coopt_core", *args], cwd=self.cwd, env=self.env,
                               capture_output=True, text=True, timeout=timeout)
 
 

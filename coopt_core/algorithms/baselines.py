@@ -34,6 +34,7 @@ class FixedDesign(Algorithm):
     """
 
     progress_unit = "env steps"
+    requires = ("trainer",)
 
     def __init__(
         self,
@@ -97,6 +98,7 @@ class RandomSearch(Algorithm):
     """
 
     progress_unit = "env steps"
+    requires = ("trainer",)
 
     def __init__(
         self,

@@ -39,6 +39,7 @@ class CoOptimization(Algorithm):
     """
 
     progress_unit = "env steps"
+    requires = ("trainer", "distribution")
 
     def __init__(
         self,

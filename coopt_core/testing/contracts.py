@@ -108,7 +108,7 @@ class EpisodicSimulatorContract:
             env = sim.make_env(space, space.default(), task, seed=0)
             obs, _ = env.reset(seed=3)
             traj = [np.asarray(obs).copy()]
-            for t in range(self.steps):
+            for _ in range(self.steps):
                 obs, *_ = env.step(np.zeros(env.action_space.shape, dtype=env.action_space.dtype))
                 traj.append(np.asarray(obs).copy())
             out.append(np.stack(traj))

@@ -1,12 +1,12 @@
 """The example plugin checked with the core's conformance suites."""
 
 import numpy as np
-
-from coopt_core.testing import DesignDistributionContract, DesignSpaceContract, EpisodicSimulatorContract
 from coopt_pendulum_example.distribution import SquashedGaussian
 from coopt_pendulum_example.plugin import SwingUp
 from coopt_pendulum_example.simulator import PendulumEnv, PendulumSimulator
 from coopt_pendulum_example.space import PendulumArmSpace
+
+from coopt_core.testing import DesignDistributionContract, DesignSpaceContract, EpisodicSimulatorContract
 
 
 class TestSpace(DesignSpaceContract):

@@ -1,0 +1,67 @@
+import gymnasium as gym
+import numpy as np
+
+from coopt_core import SerialDesignBatchEnv
+
+
+class Counter(gym.Env):
+    """Observation of size ``n`` counting steps; reward 1 per step; ends after ``horizon`` steps."""
+
+    def __init__(self, n: int, horizon: int, blow_up_at: int | None = None) -> None:
+        self.n, self.horizon, self.blow_up_at = n, horizon, blow_up_at
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (n,), np.float32)
+        self.action_space = gym.spaces.Box(-2.0, 2.0, (n,), np.float32)
+        self.last_action = None
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        return np.zeros(self.n, np.float32), {}
+
+    def step(self, action):
+        self.last_action = np.asarray(action)
+        self.t += 1
+        obs = np.full(self.n, self.t, np.float32)
+        if self.blow_up_at is not None and self.t == self.blow_up_at:
+            obs[:] = np.nan
+        return obs, 1.0, False, self.t >= self.horizon, {}
+
+
+def make(envs):
+    return SerialDesignBatchEnv(envs, designs=list(range(len(envs))), features=[np.zeros(1)] * len(envs))
+
+
+def test_padding_masks_and_action_scaling():
+    envs = [Counter(2, 5), Counter(3, 5)]
+    batch = make(envs)
+    assert batch.obs_mask.tolist() == [[True, True, False], [True, True, True]]
+    obs = batch.reset(seed=0)
+    assert obs.shape == (2, 3)
+    res = batch.step(np.array([[1.0, -1.0, 0.7], [0.0, 0.5, 1.0]]))
+    np.testing.assert_allclose(envs[0].last_action, [2.0, -2.0])  # [-1, 1] -> the env's bounds, padding ignored
+    np.testing.assert_allclose(envs[1].last_action, [0.0, 1.0, 2.0])
+    assert res.obs[0].tolist() == [1, 1, 0] and res.obs[1].tolist() == [1, 1, 1]
+
+
+def test_auto_reset_and_per_design_returns():
+    batch = make([Counter(1, 2), Counter(1, 3)])
+    batch.reset(seed=0)
+    finished = []
+    for _ in range(6):
+        res = batch.step(np.zeros((2, 1)))
+        finished += [(e.index, e.ret, e.length) for e in res.episodes]
+        for e in res.episodes:
+            assert res.final_obs[e.index, 0] == e.length and res.obs[e.index, 0] == 0  # reset after the end
+    assert sorted(finished) == [(0, 2.0, 2), (0, 2.0, 2), (0, 2.0, 2), (1, 3.0, 3), (1, 3.0, 3)]
+
+
+def test_unstable_state_ends_episode_flagged():
+    batch = make([Counter(1, 10, blow_up_at=3)])
+    batch.reset(seed=0)
+    eps = []
+    for _ in range(3):
+        res = batch.step(np.zeros((1, 1)))
+        eps += res.episodes
+        assert np.all(np.isfinite(res.obs)) and np.all(np.isfinite(res.final_obs))
+    assert len(eps) == 1 and eps[0].unstable and eps[0].length == 3
+    assert res.terminated[0] and not res.truncated[0]

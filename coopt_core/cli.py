@@ -243,8 +243,8 @@ def cmd_run(args: list[str]) -> int:
     try:
         _hydra_entry()
     except SystemExit as exc:
-        if exc.code not in (0, None) and not _State.task_started:
-            return 2  # Hydra has printed why the config does not compose
+        if exc.code not in (0, None) and (exc.code == 2 or not _State.task_started):
+            return 2  # a CooptError in the run, or Hydra has printed why the config does not compose
         raise
     return 2 if _State.failures else 0
 

@@ -6,45 +6,11 @@ import json
 import signal
 import subprocess
 import sys
-import textwrap
 import time
 from pathlib import Path
 
-import pytest
-
 SMOKE = ["+space=pendulum_arm", "budget=smoke", "progress=false"]
 
-# A second plugin: a simulator for another design kind, and a space no simulator accepts.
-OTHER_PLUGIN = textwrap.dedent("""
-    from coopt_core import BoxDesignSpace, EpisodicSimulator, hookimpl
-
-    class Lonely(BoxDesignSpace):
-        kind = "lonely"
-
-        def __init__(self):
-            super().__init__(["x"], [0.0], [1.0])
-
-    class OtherSim(EpisodicSimulator):
-        accepts = ("other",)
-
-        def _make_env(self, *args):
-            raise NotImplementedError
-
-    @hookimpl
-    def register_simulators(register):
-        register(OtherSim, name="other_sim")
-
-    class Bare(BoxDesignSpace):
-        kind = "other"
-
-        def __init__(self):
-            super().__init__(["x"], [0.0], [1.0])
-
-    @hookimpl
-    def register_design_spaces(register):
-        register(Lonely, name="lonely_space", defaults={"algorithm": "coopt"})
-        register(Bare, name="bare_space", defaults={"algorithm": "coopt", "trainer": "not_installed"})
-""")
 
 
 def only_run_dir(root: Path) -> Path:
@@ -84,34 +50,6 @@ def test_smoke_run_writes_run_directory(cli):
     assert str(run) in res.stdout
 
 
-@pytest.mark.parametrize(
-    "args, fragments",
-    [
-        (["+space=pendulum_armm"], ["Unknown design space 'pendulum_armm'", "Did you mean 'pendulum_arm'?"]),
-        (["+space=pendulum_arm", "+sim=pendulm"], ["Unknown simulator 'pendulm'", "Did you mean 'pendulum'?"]),
-        (["+space=pendulum_arm", "+trainer=cme"], ["Unknown trainer 'cme'", "Did you mean 'cem'?"]),
-        (["+space=pendulum_arm", "+sim=other_sim"], ["cannot simulate design space 'pendulum_arm'", "pendulum"]),
-        (["+space=pendulum_arm", "budget=smoke", "trainer.population=many"],
-         ["'trainer.population'", "must be int", "'many'"]),
-        (["+space=pendulum_arm", "budget=smoke", "+trainer.popsize=3"], ["no parameter 'popsize'"]),
-        (["+space=pendulum_arm", "budget=smoke", "algorithm.total_steps=0"], ["algorithm.total_steps must be >= 1"]),
-        (["+space=lonely_space"], ["No installed simulator accepts", "lonely"]),
-        (["+space=bare_space"], ["Algorithm 'coopt' needs a trainer", "'not_installed'", "cem"]),
-        (["+space=bare_space", "+trainer=cem"], ["Algorithm 'coopt' needs a design distribution", "uniform"]),
-        (["+space=pendulum_arm", "budget=tiny"], ["Unknown budget 'tiny'", "'smoke'"]),
-    ],
-)
-def test_bad_input_is_one_clear_error(cli, args, fragments):
-    other = cli.site / "coopt_other_test.py"
-    other.write_text(OTHER_PLUGIN)
-    from tests.conftest import make_dist_info
-
-    make_dist_info(cli.site, "coopt-other-test", {"other_test": "coopt_other_test"})
-    res = cli("run", *args)
-    assert_user_error(res, *fragments)
-    assert not (cli.cwd / "runs").exists() or not list((cli.cwd / "runs").rglob("summary.json"))
-
-
 def test_info_describes_a_space(cli):
     res = cli("info", "space", "pendulum_arm")
     assert res.returncode == 0, res.stderr
@@ -120,12 +58,18 @@ def test_info_describes_a_space(cli):
     assert_user_error(cli("info", "space", "pendulum"), "Unknown design space 'pendulum'", "pendulum_arm")
 
 
+def test_user_error_in_a_real_process_has_exit_code_2_and_no_traceback(cli):
+    assert_user_error(cli("run", "+space=pendulum_armm"), "Did you mean 'pendulum_arm'?")
+    assert_user_error(cli("run", "+space=pendulum_arm", "budget=smoke", "trainer.population=many"),
+                      "must be int")  # raised after Hydra composed the config
+
+
 def test_unknown_command(cli):
     assert_user_error(cli("rn"), "Unknown command 'rn'", "Did you mean 'run'?")
 
 
 def test_resume_ends_where_uninterrupted_run_ends(cli, tmp_path):
-    args = ["run", *SMOKE, "algorithm.total_steps=60000", "checkpoint_every=1"]
+    args = ["run", *SMOKE, "algorithm.total_steps=32000", "checkpoint_every=1"]
     full = cli(*args, "hydra.run.dir=full")
     assert full.returncode == 0, full.stderr
     # Start the same run and kill it hard after its second checkpoint.

@@ -174,6 +174,7 @@ class Run:
         write_json(designs / "top_k.json", [
             {"design": space.to_json(d), "score": s} for d, s in result.top_designs
         ])
+        exported = ctx.simulator.export(space, result.best_design, designs / "best")
         done, total = algo.progress()
         summary: dict[str, Any] = {
             "space": space.name,
@@ -188,6 +189,7 @@ class Run:
             "score_name": result.score_name,
             "budget_used": {"unit": algo.progress_unit, "done": done, "total": total, "iterations": iteration},
             "wall_time_s": round(wall, 3),
+            "exports": [str(p.relative_to(self.run_dir)) for p in exported],
             "versions": package_versions(),
             **to_jsonable(result.extra),
         }

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import abc
 from collections.abc import Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING, ClassVar
 
 from coopt_core.design_space import Design, DesignSpace
@@ -55,6 +56,17 @@ class Simulator(abc.ABC):
                 f"Simulator '{self.name}' does not implement task '{task.name}'.{did_you_mean(task.name, self.tasks)} "
                 f"Its tasks: {', '.join(repr(t) for t in self.tasks)}."
             )
+
+    def export(self, space: DesignSpace, design: Design, directory: Path) -> list[Path]:
+        """Write simulator-native files of a design (an MJCF or URDF model, a mesh) into ``directory``.
+
+        Returns:
+            The files written; none for simulators without a native format.
+        """
+        return self._export(space, space.validate(design), Path(directory))
+
+    def _export(self, space: DesignSpace, design: Design, directory: Path) -> list[Path]:
+        return []
 
 
 class EpisodicSimulator(Simulator):

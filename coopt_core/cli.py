@@ -12,10 +12,11 @@ import re
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf, open_dict
 
 from coopt_core import hydra_support
 from coopt_core.algorithm import RunResult
@@ -188,12 +189,27 @@ def _raise_unknown(registry: Registry, group: str, value: str) -> None:
     registry.get(group, value)
 
 
+def cfg_launcher(hydra_cfg: Any) -> DictConfig:
+    """The launcher node of Hydra's config (typed loosely by Hydra)."""
+    node = hydra_cfg.launcher
+    return node if isinstance(node, DictConfig) else OmegaConf.create(dict(node))
+
+
 @hydra.main(version_base="1.3", config_path="pkg://coopt_conf", config_name="config")
 def _hydra_entry(cfg: DictConfig) -> None:
     _State.task_started = True
-    run_dir = Path(HydraConfig.get().runtime.output_dir)
-    from coopt_core.runner import Run
+    hydra_cfg = HydraConfig.get()
+    run_dir = Path(hydra_cfg.runtime.output_dir)
+    from hydra.types import RunMode
 
+    from coopt_core.runner import Run
+    from coopt_core.threads import available_cores
+
+    if hydra_cfg.mode == RunMode.MULTIRUN and cfg.get("threads") is None:
+        # Parallel sweep jobs share the cores: one job's torch must not take them all.
+        jobs = int(OmegaConf.select(cfg_launcher(hydra_cfg), "n_jobs", default=1) or 1)
+        with open_dict(cfg):
+            cfg.threads = max(1, available_cores() // max(1, jobs))
     try:
         result = Run(cfg, run_dir).execute()
     except CooptError as exc:

@@ -14,10 +14,14 @@ def available_cores() -> int:
 
 
 def free_cores() -> int:
-    """Cores not busy with other work, from the 1-minute load average (at least 1)."""
+    """Cores not busy with other work, from the 1-minute load average (at least 1).
+
+    The load average counts this process too (it is running while it asks), so one core's worth of
+    load is taken to be our own.
+    """
     cores = available_cores()
     try:
-        busy = os.getloadavg()[0]
+        busy = max(0.0, os.getloadavg()[0] - 1.0)
     except OSError:  # pragma: no cover
         busy = 0.0
     return max(1, min(cores, int(cores - busy + 0.5)))

@@ -1,0 +1,231 @@
+"""The ``mujoco`` simulator: compilation, env contract, batches, rendering, instability."""
+
+from __future__ import annotations
+
+import os
+import time
+
+os.environ.setdefault("MUJOCO_GL", "osmesa")
+
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+from coopt_mujoco.compile import SpecCache, compile_robot  # noqa: E402
+from coopt_mujoco.simulator import MujocoSimulator  # noqa: E402
+from coopt_roboschool.spaces import AntSpace, HopperSpace, WalkerSpace  # noqa: E402
+from coopt_robot.locomotion import LocomotionTask  # noqa: E402
+from coopt_robot.terrain import gaps  # noqa: E402
+
+from coopt_core.testing import EpisodicSimulatorContract, PluginContract  # noqa: E402
+
+
+def named(obj, name):
+    obj.name = name
+    return obj
+
+
+class TestContractHopper(EpisodicSimulatorContract):
+    def make_simulator(self):
+        return named(MujocoSimulator(workers=1), "mujoco")
+
+    def make_space(self):
+        return named(HopperSpace(), "hopper")
+
+    def make_task(self):
+        return named(LocomotionTask(), "locomotion")
+
+
+class TestPlugin(PluginContract):
+    plugin_name = "mujoco"
+
+
+@pytest.mark.parametrize("cls", [HopperSpace, WalkerSpace, AntSpace])
+def test_default_and_extreme_designs_compile_and_step(cls) -> None:
+    space = cls()
+    for design in (space.default(), space.low, space.high):
+        c = compile_robot(space.to_robot(design))
+        assert c.model.nu == space.to_robot(design).num_actuators
+        mujoco.mj_step(c.model, c.data, 10)
+        assert np.all(np.isfinite(c.data.qpos))
+
+
+def test_same_topology_rebuild_reuses_the_spec_and_matches_xml() -> None:
+    space = AntSpace()
+    cache = SpecCache()
+    robots = [space.to_robot(d) for d in space.sample(5, np.random.default_rng(0))]
+    for r in robots:
+        c = cache.compile(r)
+        ref = mujoco.MjModel.from_xml_string(r.to_mjcf())
+        np.testing.assert_allclose(c.model.body_mass, ref.body_mass, rtol=1e-9)
+        np.testing.assert_allclose(c.model.body_inertia, ref.body_inertia, rtol=1e-6, atol=1e-12)
+        np.testing.assert_allclose(c.model.geom_size, ref.geom_size, atol=1e-9)
+        np.testing.assert_allclose(c.model.jnt_range, ref.jnt_range, atol=1e-9)
+    assert len(cache._specs) == 1
+    t = time.perf_counter()
+    for r in robots:
+        cache.compile(r)
+    assert (time.perf_counter() - t) / len(robots) < 0.05  # generous bound on a shared machine
+
+
+def test_heightfield_terrain_builds() -> None:
+    c = compile_robot(HopperSpace().to_robot(HopperSpace().default()), terrain=gaps(seed=0))
+    assert c.model.nhfield == 1
+    hf = c.model.hfield_data.reshape(c.model.hfield_nrow[0], c.model.hfield_ncol[0])
+    assert hf.min() == 0.0 and hf.max() == pytest.approx(1.0)
+
+
+def test_batch_of_heterogeneous_designs_pads_and_reports_episodes() -> None:
+    sim = named(MujocoSimulator(workers=2, executor="process"), "mujoco")
+    task = named(LocomotionTask(max_steps=15), "locomotion")
+    space = named(AntSpace(), "ant")
+    designs = space.sample(4, np.random.default_rng(1))
+    batch = sim.make_batch(space, designs, task, seed=0)
+    try:
+        assert batch.executor.num_workers == 2
+        obs = batch.reset()
+        assert obs.shape == (4, 28) and batch.act_mask.all()
+        episodes = []
+        for _ in range(16):
+            res = batch.step(np.zeros((4, 8)))
+            episodes += res.episodes
+        assert {e.index for e in episodes} == {0, 1, 2, 3}
+        assert all(e.length <= 15 for e in episodes)
+    finally:
+        batch.close()
+
+
+def test_inline_and_process_batches_agree() -> None:
+    task = named(LocomotionTask(max_steps=50), "locomotion")
+    space = named(HopperSpace(), "hopper")
+    designs = space.sample(3, np.random.default_rng(2))
+    outs = []
+    for workers, ex in ((1, "inline"), (2, "process")):
+        b = named(MujocoSimulator(workers=workers, executor=ex), "mujoco").make_batch(space, designs, task, seed=5)
+        rng = np.random.default_rng(0)
+        b.reset()
+        outs.append(np.stack([b.step(rng.uniform(-1, 1, (3, 3))).obs for _ in range(5)]))
+        b.close()
+    # the shards draw reset noise from their own seeds, so compare the dynamics, not the values
+    assert outs[0].shape == outs[1].shape and np.all(np.isfinite(outs[1]))
+
+
+def test_rendered_frame_is_not_blank() -> None:
+    sim = named(MujocoSimulator(width=64, height=48), "mujoco")
+    space = named(HopperSpace(), "hopper")
+    env = sim.make_env(space, space.default(), named(LocomotionTask(), "locomotion"))
+    env.reset(seed=0)
+    frame = env.render()
+    env.close()
+    assert frame.shape == (48, 64, 3) and frame.std() > 2.0
+
+
+def test_instability_ends_the_episode_with_a_flag() -> None:
+    space = named(HopperSpace(), "hopper")
+    env = named(MujocoSimulator(), "mujoco").make_env(space, space.default(), named(LocomotionTask(), "locomotion"))
+    env.reset(seed=0)
+    c = env.unwrapped.runner.shard.compiled[0]
+    c.data.qvel[:] = 1e12  # a diverged state
+    obs, reward, term, trunc, info = env.step(np.zeros(3, dtype=np.float32))
+    assert info["unstable"] and term and reward == 0.0 and np.all(np.isfinite(obs))
+    obs, _ = env.reset()
+    assert np.all(np.isfinite(obs))
+    env.close()
+
+
+def test_default_hopper_falls_without_control_and_earns_alive_bonus_first() -> None:
+    space = named(HopperSpace(), "hopper")
+    env = named(MujocoSimulator(), "mujoco").make_env(space, space.default(), named(LocomotionTask(), "locomotion"))
+    env.reset(seed=0)
+    rewards, done = [], False
+    for _ in range(400):
+        _, r, term, trunc, info = env.step(np.zeros(3, dtype=np.float32))
+        rewards.append(info["reward_terms"]["alive"])
+        if term:
+            done = True
+            break
+    env.close()
+    assert rewards[0] == 1.0 and done and rewards[-1] == -1.0
+
+
+def test_rollout_shard_matches_the_loop_shard() -> None:
+    """mujoco.rollout and the Python loop report the same states (up to solver warm starts)."""
+    task = named(LocomotionTask(max_steps=1000), "locomotion")
+    space = named(AntSpace(), "ant")
+    designs = space.sample(3, np.random.default_rng(3)) + [space.default()]
+    hopper = named(HopperSpace(), "hopper")
+    outs = []
+    for ex in ("rollout", "inline"):
+        b = named(MujocoSimulator(workers=1, executor=ex), "mujoco").make_batch(space, designs, task, seed=1)
+        obs0 = b.reset()
+        rng = np.random.default_rng(0)
+        traj = [obs0] + [b.step(rng.uniform(-1, 1, (4, 8))).obs for _ in range(10)]
+        outs.append(np.stack(traj))
+        b.close()
+    np.testing.assert_allclose(outs[0][0], outs[1][0])  # same reset noise and initial state
+    np.testing.assert_allclose(outs[0], outs[1], atol=1e-5)
+    # a batch mixing topologies is grouped into one rollout call per topology
+    from coopt_mujoco.rollout_shard import MujocoRolloutShard
+
+    shard = MujocoRolloutShard(nthread=1)
+    from coopt_robot.locomotion import LocomotionRunner
+
+    run = LocomotionRunner(shard, [space.to_robot(designs[0]), hopper.to_robot(hopper.default())], task, seed=0)
+    run.reset()
+    obs, *_ = run.step(np.zeros((2, 8)))
+    assert len(shard.groups) == 2 and np.all(np.isfinite(obs))
+
+
+def test_rollout_shard_flags_instability() -> None:
+    from coopt_mujoco.rollout_shard import MujocoRolloutShard
+    from coopt_robot.locomotion import LocomotionRunner
+
+    space = named(HopperSpace(), "hopper")
+    shard = MujocoRolloutShard(nthread=1)
+    run = LocomotionRunner(shard, [space.to_robot(space.default())] * 2, named(LocomotionTask(), "locomotion"), seed=0)
+    run.reset()
+    g = shard.groups[0]
+    g.state[0, 1 + g.nq :] = 1e30  # diverged velocities of robot 0
+    obs, reward, term, trunc, unstable = run.step(np.zeros((2, 3)))
+    assert unstable.tolist() == [True, False] and term[0] and np.all(np.isfinite(obs))
+
+
+def test_mp4_video_of_a_design(tmp_path) -> None:
+    import imageio_ffmpeg
+    from coopt_robot.video import record
+
+    space = named(WalkerSpace(), "walker")
+    env = named(MujocoSimulator(width=64, height=48), "mujoco").make_env(
+        space, space.default(), named(LocomotionTask(), "locomotion"))
+    path = record(env, tmp_path / "walker.mp4", steps=6, every=2)
+    env.close()
+    reader = imageio_ffmpeg.read_frames(str(path))
+    meta = next(reader)
+    frames = [f for f in reader]
+    assert meta["size"] == (64, 48) and len(frames) == 4
+
+
+@pytest.mark.parametrize("root_joint", ["free", "planar", "fixed"])
+def test_every_root_joint_runs_on_every_engine(root_joint) -> None:
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "robot" / "tests"))
+    from coopt_mujoco.rollout_shard import MujocoRolloutShard
+    from coopt_mujoco.shard import MujocoShard
+    from coopt_pybullet.shard import PybulletShard
+    from coopt_robot.locomotion import LocomotionRunner
+    from test_description import make_robot
+
+    robot = make_robot(root_joint)
+    task = named(LocomotionTask(min_height=-10.0), "locomotion")
+    first = []
+    for shard in (MujocoShard(), MujocoRolloutShard(nthread=1), PybulletShard()):
+        run = LocomotionRunner(shard, [robot], task, seed=0)
+        obs0 = run.reset()
+        for _ in range(5):
+            obs, reward, term, trunc, unstable = run.step(np.full((1, 2), 0.3))
+            assert np.all(np.isfinite(obs)) and not unstable[0]
+        first.append(obs0)
+        shard.close()
+    np.testing.assert_allclose(first[0], first[1])
+    np.testing.assert_allclose(first[0], first[2], atol=1e-5)

@@ -1,0 +1,1 @@
+"""coopt-pybullet plugin: the ``pybullet`` simulator for articulated robots."""

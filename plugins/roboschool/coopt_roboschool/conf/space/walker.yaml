@@ -1,0 +1,3 @@
+name: walker
+low_scale: 0.5
+high_scale: 1.5

@@ -1,0 +1,382 @@
+"""The locomotion task and its reward, termination and observations, shared by every rigid engine.
+
+Semantics follow Roboschool's walkers (PyBullet's ``pybullet_envs``): per control step
+
+- ``alive``: ``+alive_bonus`` while the torso is higher than the robot's ``AliveCriterion.min_height``
+  above the nominal ground (and its |pitch| below ``max_abs_pitch``), else ``-dead_cost``; the episode
+  terminates on the first step that is not alive;
+- ``progress``: the change of the potential ``-distance_to_target / dt`` (target ``target_distance``
+  metres ahead along +x), times ``progress_weight``;
+- ``electricity``: ``-electricity_cost * mean|a * 0.1 qdot|``; ``stall``: ``-stall_torque_cost * mean a^2``;
+- ``joints_at_limit``: ``-joints_at_limit_cost`` per joint whose scaled position exceeds 0.99.
+
+Observations: ``[h - h0, sin, cos of the angle to the target, 0.3 v (heading frame), roll, pitch]``,
+then each actuated joint's ``(scaled position, 0.1 velocity)``, then foot contacts, clipped to
+``[-5, 5]``; optionally followed by the design features. All engines fill a :class:`RobotState`,
+and :class:`LocomotionRunner` turns it into rewards, so the semantics are identical across engines.
+"""
+
+from __future__ import annotations
+
+import abc
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from coopt_core.errors import ConfigError
+from coopt_core.task import Task
+from coopt_robot.description import RobotDescription
+from coopt_robot.inertia import quat_to_rpy
+from coopt_robot.terrain import TERRAINS, Terrain, make_terrain
+
+REWARD_TERMS = ("alive", "progress", "electricity", "stall", "joints_at_limit")
+
+
+class LocomotionTask(Task):
+    """Walk forward (+x) as far as possible: Roboschool's default reward and termination.
+
+    Args:
+        terrain: ``"level"``, ``"incline"`` (5 degrees uphill) or a height field (``"flat_field"``,
+            ``"gaps"``, ``"walls"``).
+        terrain_params: Keyword arguments of the terrain (e.g. ``{"degrees": 5}``, ``{"seed": 3}``).
+        max_steps: Episode length limit (truncation).
+        timestep: Physics step in seconds.
+        frame_skip: Physics steps per control step.
+        alive_bonus: Reward per step while upright (Roboschool 1; the thesis halves it for the Ant on
+            the incline).
+        dead_cost: Penalty of the step that falls.
+        progress_weight: Weight of the progress term.
+        electricity_cost: Weight of ``mean|a * 0.1 qdot|``.
+        stall_torque_cost: Weight of ``mean a^2``.
+        joints_at_limit_cost: Penalty per joint at its limit.
+        target_distance: Distance of the walk target along +x.
+        min_height: Override the robot's alive height (None: the robot's own criterion).
+        max_abs_pitch: Override the robot's pitch limit (None: the robot's own; a negative value disables it).
+        reset_noise: Joint positions start uniformly within this many radians of their initial value.
+        append_design: Append the design features to the observation (for design-conditioned
+            policies that see one flat vector, e.g. Stable-Baselines3).
+        height_scan: Append terrain heights (relative to the torso) at a grid of points around the
+            torso, in its heading frame, after the foot contacts.
+        scan_x: Forward offsets of the grid (None: N-LIMB's +-0.2 ... +-0.8 m in steps of 0.1).
+        scan_y: Sideways offsets of the grid (None: N-LIMB's +-0.1 ... +-0.5 m in steps of 0.1).
+        instability_speed: A joint or torso speed above this (rad/s or m/s) counts as a diverged simulation.
+    """
+
+    name = "locomotion"
+
+    def __init__(
+        self,
+        terrain: str = "level",
+        terrain_params: dict[str, Any] | None = None,
+        max_steps: int = 1000,
+        timestep: float = 0.0165 / 4,
+        frame_skip: int = 4,
+        alive_bonus: float = 1.0,
+        dead_cost: float = 1.0,
+        progress_weight: float = 1.0,
+        electricity_cost: float = 2.0,
+        stall_torque_cost: float = 0.1,
+        joints_at_limit_cost: float = 0.1,
+        target_distance: float = 1000.0,
+        min_height: float | None = None,
+        max_abs_pitch: float | None = None,
+        reset_noise: float = 0.1,
+        append_design: bool = False,
+        instability_speed: float = 1000.0,
+        height_scan: bool = False,
+        scan_x: list[float] | None = None,
+        scan_y: list[float] | None = None,
+    ) -> None:
+        terrain_params = dict(terrain_params or {})
+        if terrain not in TERRAINS:
+            from coopt_core.errors import unknown_name
+
+            raise unknown_name("terrain", terrain, TERRAINS, hint="Set it with task.terrain=NAME.")
+        if int(max_steps) < 1 or int(frame_skip) < 1 or not timestep > 0:
+            raise ConfigError(
+                f"locomotion task: max_steps ({max_steps}) and frame_skip ({frame_skip}) must be >= 1 and "
+                f"timestep ({timestep}) > 0."
+            )
+        super().__init__(
+            terrain=terrain, terrain_params=terrain_params, max_steps=int(max_steps), timestep=float(timestep),
+            frame_skip=int(frame_skip), alive_bonus=float(alive_bonus), dead_cost=float(dead_cost),
+            progress_weight=float(progress_weight), electricity_cost=float(electricity_cost),
+            stall_torque_cost=float(stall_torque_cost), joints_at_limit_cost=float(joints_at_limit_cost),
+            target_distance=float(target_distance), min_height=min_height, max_abs_pitch=max_abs_pitch,
+            reset_noise=float(reset_noise), append_design=bool(append_design),
+            instability_speed=float(instability_speed), height_scan=bool(height_scan),
+            scan_x=None if scan_x is None else [float(v) for v in scan_x],
+            scan_y=None if scan_y is None else [float(v) for v in scan_y],
+        )
+        self.terrain_obj: Terrain = make_terrain(terrain, **terrain_params)
+        sx = np.asarray(scan_x if scan_x is not None else _nlimb_offsets(0.2, 0.8), dtype=np.float64)
+        sy = np.asarray(scan_y if scan_y is not None else _nlimb_offsets(0.1, 0.5), dtype=np.float64)
+        gx, gy = np.meshgrid(sx, sy, indexing="ij")
+        self.scan_points = np.stack([gx.reshape(-1), gy.reshape(-1)], axis=1)
+        """Offsets ``(P, 2)`` of the height-scan points in the torso's heading frame."""
+
+    def __getattr__(self, item: str) -> Any:
+        params = self.__dict__.get("params", {})
+        if item in params:
+            return params[item]
+        raise AttributeError(item)
+
+    @property
+    def dt(self) -> float:
+        """Control step in seconds."""
+        return self.params["timestep"] * self.params["frame_skip"]
+
+
+def _nlimb_offsets(lo: float, hi: float) -> list[float]:
+    pos = np.round(np.arange(lo, hi + 1e-9, 0.1), 6)
+    return sorted([*(-pos), *pos])
+
+
+@dataclass
+class RobotState:
+    """What an engine reports about ``k`` robots after a step (arrays padded to the largest robot).
+
+    Attributes:
+        torso_pos: ``(k, 3)`` world position of the root link frame.
+        torso_quat: ``(k, 4)`` its orientation (w, x, y, z).
+        torso_vel: ``(k, 3)`` world linear velocity of the torso.
+        link_xy: ``(k, 2)`` mean x, y of all link frames (Roboschool's ``body_xyz``).
+        q: ``(k, J)`` actuated joint positions.
+        qd: ``(k, J)`` actuated joint velocities.
+        contact: ``(k, F)`` 1.0 where a foot touches the ground.
+        stable: ``(k,)`` False where the engine reported a divergence.
+    """
+
+    torso_pos: np.ndarray
+    torso_quat: np.ndarray
+    torso_vel: np.ndarray
+    link_xy: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    contact: np.ndarray
+    stable: np.ndarray
+
+    @staticmethod
+    def zeros(k: int, n_joints: int, n_feet: int) -> RobotState:
+        """Preallocated state for ``k`` robots."""
+        quat = np.zeros((k, 4))
+        quat[:, 0] = 1
+        return RobotState(np.zeros((k, 3)), quat, np.zeros((k, 3)), np.zeros((k, 2)), np.zeros((k, n_joints)),
+                          np.zeros((k, n_joints)), np.zeros((k, max(n_feet, 0))), np.ones(k, dtype=bool))
+
+
+class RigidShard(abc.ABC):
+    """``k`` robots simulated by one engine instance in one process (the engine-specific part).
+
+    Engines implement building, resetting, stepping and reading; :class:`LocomotionRunner` does the rest.
+    """
+
+    robots: list[RobotDescription]
+
+    @abc.abstractmethod
+    def build(self, robots: list[RobotDescription], terrain: Terrain, task: LocomotionTask) -> None:
+        """(Re)build the models of ``robots`` on ``terrain`` (never reconnecting an engine)."""
+
+    @abc.abstractmethod
+    def set_state(self, i: int, root_pos: np.ndarray, q: np.ndarray) -> None:
+        """Put robot ``i`` at rest at ``root_pos`` (spawn orientation) with actuated joints at ``q``."""
+
+    @abc.abstractmethod
+    def step(self, actions: np.ndarray) -> None:
+        """Apply controls ``(k, A)`` in ``[-1, 1]`` (torque = gear * control) for ``frame_skip`` physics steps."""
+
+    @abc.abstractmethod
+    def read(self, out: RobotState) -> None:
+        """Fill ``out`` with the robots' current state."""
+
+    def render(self, i: int, width: int, height: int) -> np.ndarray:
+        """An RGB frame ``(height, width, 3)`` of robot ``i``."""
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Free engine resources."""
+
+
+class LocomotionRunner:
+    """Runs the locomotion task over a :class:`RigidShard`: resets, rewards, terminations, observations.
+
+    Args:
+        shard: The engine's shard (unbuilt).
+        robots: One robot description per slot.
+        task: The locomotion task.
+        features: Design features ``(k, d)`` appended when ``task.append_design``.
+        seed: Seed of the reset noise.
+    """
+
+    def __init__(self, shard: RigidShard, robots: list[RobotDescription], task: LocomotionTask,
+                 features: np.ndarray | None = None, seed: int | None = None) -> None:
+        self.shard = shard
+        self.task = task
+        self.rng = np.random.default_rng(seed)
+        self.features = None if features is None else np.asarray(features, dtype=np.float32).reshape(len(robots), -1)
+        self.set_robots(robots, self.features)
+
+    # -- configuration -------------------------------------------------------------------------
+    def set_robots(self, robots: list[RobotDescription], features: np.ndarray | None = None) -> None:
+        """Rebuild the shard for new robots (e.g. a new design per episode)."""
+        task = self.task
+        self.robots = list(robots)
+        if features is not None:
+            self.features = np.asarray(features, dtype=np.float32).reshape(len(robots), -1)
+        self.shard.build(self.robots, task.terrain_obj, task)
+        k = len(self.robots)
+        self.n_act = np.array([r.num_actuators for r in self.robots])
+        self.n_feet = np.array([len(r.feet) for r in self.robots])
+        jmax, fmax = int(self.n_act.max()), int(self.n_feet.max()) if k else 0
+        self.lo = np.zeros((k, jmax))
+        self.hi = np.ones((k, jmax))
+        self.limited = np.zeros((k, jmax), dtype=bool)
+        self.jmask = np.arange(jmax)[None, :] < self.n_act[:, None]
+        self.init_q = np.zeros((k, jmax))
+        self.min_h = np.zeros(k)
+        self.max_pitch = np.full(k, np.inf)
+        for i, r in enumerate(self.robots):
+            joints = {j.name: j for j in r.joints()}
+            for a, act in enumerate(r.actuators):
+                j = joints[act.joint]
+                if j.range is not None:
+                    self.lo[i, a], self.hi[i, a] = j.range
+                    self.limited[i, a] = True
+                    self.init_q[i, a] = np.clip(j.initial, *j.range)
+                else:
+                    self.init_q[i, a] = j.initial
+            self.min_h[i] = r.alive.min_height if task.min_height is None else task.min_height
+            pitch = r.alive.max_abs_pitch if task.max_abs_pitch is None else task.max_abs_pitch
+            self.max_pitch[i] = np.inf if pitch is None or pitch < 0 else pitch
+        self.obs_sizes = 8 + 2 * self.n_act + self.n_feet
+        self.n_scan = len(task.scan_points) if task.height_scan else 0
+        self.obs_sizes = self.obs_sizes + self.n_scan
+        if task.append_design and self.features is not None:
+            self.obs_sizes = self.obs_sizes + self.features.shape[1]
+        self.obs_dim = int(self.obs_sizes.max())
+        self.uniform = bool(np.all(self.n_act == self.n_act[0]) and np.all(self.n_feet == self.n_feet[0]))
+        self.state = RobotState.zeros(k, jmax, fmax)
+        self._mid = 0.5 * (self.lo + self.hi)
+        self._half_inv = 2.0 / (self.hi - self.lo)
+        self.h0 = np.zeros(k)
+        self.potential = np.zeros(k)
+        self.steps = np.zeros(k, dtype=np.int64)
+        self.last_terms = np.zeros((k, len(REWARD_TERMS)))
+
+    # -- episode control ---------------------------------------------------------------------
+    def reset(self, indices: np.ndarray | list[int] | None = None) -> np.ndarray:
+        """Reset the robots at ``indices`` (all when None); return all observations ``(k, obs_dim)``."""
+        idx = np.arange(len(self.robots)) if indices is None else np.asarray(indices, dtype=int)
+        noise = self.task.reset_noise
+        for i in idx:
+            n = self.n_act[i]
+            q = self.init_q[i, :n] + self.rng.uniform(-noise, noise, size=n)
+            q = np.where(self.limited[i, :n], np.clip(q, self.lo[i, :n], self.hi[i, :n]), q)
+            r = self.robots[i]
+            pos = np.asarray(r.spawn_pos, dtype=np.float64).copy()
+            pos[2] += float(self.task.terrain_obj.nominal_height(pos[0], pos[1]))
+            self.shard.set_state(int(i), pos, q)
+        self.shard.read(self.state)
+        obs, h, _, _, _, dist = self._measure()
+        self.h0[idx] = h[idx]
+        self.potential[idx] = -dist[idx] / self.task.dt
+        self.steps[idx] = 0
+        obs, _, _, _, _, _ = self._measure()
+        return obs
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Advance every robot by one control step (no auto-reset).
+
+        Args:
+            actions: ``(k, A)`` controls; clipped to ``[-1, 1]``, padding ignored.
+
+        Returns:
+            ``obs (k, obs_dim)``, ``reward (k,)``, ``terminated (k,)``, ``truncated (k,)``, ``unstable (k,)``.
+        """
+        t = self.task
+        a = np.asarray(actions, dtype=np.float64)
+        a = np.clip(np.where(np.isfinite(a), a, 0.0), -1.0, 1.0)
+        a = a[:, : self.jmask.shape[1]] * self.jmask
+        self.shard.step(a)
+        self.shard.read(self.state)
+        st = self.state
+        finite = (np.isfinite(st.torso_pos).all(1) & np.isfinite(st.q).all(1) & np.isfinite(st.qd).all(1)
+                  & np.isfinite(st.torso_vel).all(1) & np.isfinite(st.torso_quat).all(1))
+        if not finite.all():
+            for arr in (st.torso_pos, st.torso_vel, st.link_xy, st.q, st.qd):
+                np.nan_to_num(arr, copy=False, nan=0.0, posinf=0.0, neginf=0.0)
+            st.torso_quat[~finite] = (1.0, 0.0, 0.0, 0.0)
+        obs, h, pitch, jscaled, jvel, dist = self._measure()
+        speed = np.abs(st.qd).max(1, initial=0.0)
+        fast = (speed > t.instability_speed) | (np.abs(st.torso_vel).max(1) > t.instability_speed)
+        unstable = ~st.stable | ~finite | fast
+        alive_ok = (h > self.min_h) & (np.abs(pitch) < self.max_pitch)
+        alive = np.where(alive_ok, t.alive_bonus, -t.dead_cost)
+        potential = -dist / t.dt
+        progress = t.progress_weight * (potential - self.potential)
+        self.potential = potential
+        n = np.maximum(self.n_act, 1)
+        electricity = -t.electricity_cost * (np.abs(a * jvel) * self.jmask).sum(1) / n
+        stall = -t.stall_torque_cost * (np.square(a) * self.jmask).sum(1) / n
+        at_limit = ((np.abs(jscaled) > 0.99) & self.limited & self.jmask).sum(1)
+        limit_cost = -t.joints_at_limit_cost * at_limit
+        terms = np.stack([alive, progress, electricity, stall, limit_cost], axis=1)
+        terms[unstable] = 0.0
+        self.last_terms = terms
+        reward = terms.sum(1)
+        self.steps += 1
+        terminated = ~alive_ok | unstable
+        truncated = (self.steps >= t.max_steps) & ~terminated
+        return obs, reward, terminated, truncated, unstable
+
+    # -- measurements -----------------------------------------------------------------------
+    def _measure(self) -> tuple[np.ndarray, ...]:
+        st, t = self.state, self.task
+        pos = st.torso_pos
+        h = pos[:, 2] - t.terrain_obj.nominal_height(pos[:, 0], pos[:, 1])
+        rpy = quat_to_rpy(st.torso_quat)
+        roll, pitch, yaw = rpy[:, 0], rpy[:, 1], rpy[:, 2]
+        dx = t.target_distance - st.link_xy[:, 0]
+        dy = -st.link_xy[:, 1]
+        dist = np.hypot(dx, dy)
+        angle = np.arctan2(dy, dx) - yaw
+        v = st.torso_vel
+        c, s = np.cos(yaw), np.sin(yaw)
+        vx = c * v[:, 0] + s * v[:, 1]
+        vy = -s * v[:, 0] + c * v[:, 1]
+        more = np.stack([h - self.h0, np.sin(angle), np.cos(angle), 0.3 * vx, 0.3 * vy, 0.3 * v[:, 2], roll, pitch], 1)
+        q = st.q
+        jscaled = np.where(self.limited, (q - self._mid) * self._half_inv, q) * self.jmask
+        jvel = 0.1 * st.qd * self.jmask
+        k = len(self.robots)
+        obs = np.zeros((k, self.obs_dim), dtype=np.float32)
+        feats = self.features if (t.append_design and self.features is not None) else None
+        scan = self._scan(pos, c, s) if self.n_scan else None
+        if self.uniform:
+            j = np.stack([jscaled, jvel], axis=2).reshape(k, -1)
+            parts = [more, j, st.contact[:, : int(self.n_feet[0])]]
+            if scan is not None:
+                parts.append(scan)
+            if feats is not None:
+                parts.append(feats)
+            obs[:] = np.concatenate(parts, axis=1)
+        else:
+            for i in range(k):
+                n, f = self.n_act[i], self.n_feet[i]
+                row = [more[i], np.stack([jscaled[i, :n], jvel[i, :n]], 1).reshape(-1), st.contact[i, :f]]
+                if scan is not None:
+                    row.append(scan[i])
+                if feats is not None:
+                    row.append(feats[i])
+                vec = np.concatenate(row)
+                obs[i, : vec.size] = vec
+        np.clip(obs, -5.0, 5.0, out=obs)
+        return obs, h, pitch, jscaled, jvel, dist
+
+    def _scan(self, pos: np.ndarray, cos_yaw: np.ndarray, sin_yaw: np.ndarray) -> np.ndarray:
+        """Terrain heights minus torso height at the scan points, ``(k, P)``."""
+        off = self.task.scan_points
+        px = pos[:, 0:1] + cos_yaw[:, None] * off[None, :, 0] - sin_yaw[:, None] * off[None, :, 1]
+        py = pos[:, 1:2] + sin_yaw[:, None] * off[None, :, 0] + cos_yaw[:, None] * off[None, :, 1]
+        return self.task.terrain_obj.height(px, py) - pos[:, 2:3]

@@ -229,3 +229,20 @@ def test_every_root_joint_runs_on_every_engine(root_joint) -> None:
         shard.close()
     np.testing.assert_allclose(first[0], first[1])
     np.testing.assert_allclose(first[0], first[2], atol=1e-5)
+
+
+def test_export_writes_mjcf_and_urdf_that_load(tmp_path):
+    import pybullet as pb
+
+    space = HopperSpace()
+    space.name = "hopper"
+    files = MujocoSimulator().export(space, space.default(), tmp_path / "best")
+    assert [f.name for f in files] == ["robot.xml", "robot.urdf"]
+    model = mujoco.MjModel.from_xml_path(str(files[0]))
+    assert model.nu == 3  # the Hopper's three actuated joints
+    client = pb.connect(pb.DIRECT)
+    try:
+        body = pb.loadURDF(str(files[1]), physicsClientId=client)
+        assert pb.getNumJoints(body, physicsClientId=client) >= 3
+    finally:
+        pb.disconnect(client)

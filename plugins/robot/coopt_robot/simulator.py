@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -61,6 +62,18 @@ class RigidSimulator(EpisodicSimulator):
                 f"task '{task.name}' is a {type(task).__name__}."
             )
         return task
+
+    def _export(self, space: DesignSpace, design: Design, directory: Path) -> list[Path]:
+        """The design as MJCF (``robot.xml``) and URDF (``robot.urdf``), loadable by either engine."""
+        from coopt_robot.mjcf import to_mjcf
+        from coopt_robot.urdf import to_urdf
+
+        robot = robot_of(space, design)
+        directory.mkdir(parents=True, exist_ok=True)
+        files = [directory / "robot.xml", directory / "robot.urdf"]
+        files[0].write_text(to_mjcf(robot))
+        files[1].write_text(to_urdf(robot))
+        return files
 
     def _make_env(self, space: DesignSpace, design: Design, task: Task, seed: int | None,
                   render_mode: str | None = "rgb_array") -> gym.Env:

@@ -13,7 +13,7 @@ import inspect
 import os
 import types
 import typing
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -265,9 +265,9 @@ def _value_fits(value: Any, hint: Any) -> bool:
         return isinstance(value, bool)
     if hint is str:
         return isinstance(value, str)
-    if origin in (list, tuple, typing.Sequence) or hint in (list, tuple):
+    if origin in (list, tuple, typing.Sequence, Sequence) or hint in (list, tuple):
         return isinstance(value, (list, tuple, ListConfig))
-    if origin in (dict, typing.Mapping) or hint is dict:
+    if origin in (dict, typing.Mapping, Mapping) or hint is dict:
         return isinstance(value, (dict, DictConfig))
     return True
 

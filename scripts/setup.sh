@@ -21,7 +21,7 @@ PY=${PYTHON:-python3}
 # Built-in plugins install exactly like third-party ones; order does not matter within one pip call.
 plugins=()
 for p in plugins/*/; do
-  [ -f "$p/pyproject.toml" ] && plugins+=(-e "$p")
+  [ -f "$p/pyproject.toml" ] && plugins+=(-e "${p%/}[test]")
 done
 .venv/bin/python -m pip install -q -e ".[test]" "${plugins[@]}" 2>&1 | grep -v -E "^(WARNING: Location|  )" || true
 .venv/bin/python -c "import coopt_core" # fail loudly if the install did not work

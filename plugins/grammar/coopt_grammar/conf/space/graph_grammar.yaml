@@ -1,0 +1,4 @@
+name: graph_grammar
+grammar: hexapod
+max_nodes: null
+default: null

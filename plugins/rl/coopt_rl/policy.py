@@ -1,0 +1,104 @@
+"""The default design-conditioned policy: Gaussian actions from a tanh MLP over (obs, design features)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import torch
+from torch import nn
+
+from coopt_core.controller import Controller
+from coopt_rl.normalizer import RunningMeanStd
+
+
+def mlp(sizes: Sequence[int], out_gain: float, generator: torch.Generator | None = None) -> nn.Sequential:
+    """Tanh MLP with orthogonal initialization (gain sqrt(2) inside, ``out_gain`` on the last layer)."""
+    layers: list[nn.Module] = []
+    for i, (a, b) in enumerate(zip(sizes[:-1], sizes[1:])):
+        lin = nn.Linear(a, b)
+        last = i == len(sizes) - 2
+        nn.init.orthogonal_(lin.weight, gain=out_gain if last else math.sqrt(2), generator=generator)
+        nn.init.zeros_(lin.bias)
+        layers.append(lin)
+        if not last:
+            layers.append(nn.Tanh())
+    return nn.Sequential(*layers)
+
+
+class GaussianMLPPolicy(Controller):
+    """Actor-critic for padded, design-conditioned observations.
+
+    The observation is normalized by running statistics held in this module (so a saved controller
+    is self-contained), padded entries are zeroed, and the design features are appended. Actor and
+    critic are separate MLPs; the action standard deviation is a learned, state-independent vector.
+
+    Args:
+        obs_dim: Padded observation size.
+        act_dim: Padded action size.
+        feat_dim: Design-feature size (0 for a plain gymnasium env).
+        hidden: Hidden layer sizes of actor and critic.
+        log_std_init: Initial log standard deviation of the actions (in the [-1, 1] action scale).
+        generator: Source of the initial weights (not a hyperparameter: not saved).
+    """
+
+    def __init__(
+        self,
+        obs_dim: int,
+        act_dim: int,
+        feat_dim: int = 0,
+        hidden: Sequence[int] = (128, 128, 128),
+        log_std_init: float = 0.0,
+        generator: torch.Generator | None = None,
+    ) -> None:
+        super().__init__(
+            obs_dim=int(obs_dim), act_dim=int(act_dim), feat_dim=int(feat_dim),
+            hidden=[int(h) for h in hidden], log_std_init=float(log_std_init),
+        )
+        inp = int(obs_dim) + int(feat_dim)
+        self.actor = mlp([inp, *hidden, act_dim], out_gain=0.01, generator=generator)
+        self.critic = mlp([inp, *hidden, 1], out_gain=1.0, generator=generator)
+        self.log_std = nn.Parameter(torch.full((int(act_dim),), float(log_std_init)))
+        self.obs_rms = RunningMeanStd(int(obs_dim))
+
+    def inputs(self, obs: torch.Tensor, feats: torch.Tensor, obs_mask: torch.Tensor | None = None) -> torch.Tensor:
+        """Network input from raw padded observations and design features."""
+        x = self.obs_rms.normalize(obs)
+        if obs_mask is not None:
+            x = x * obs_mask
+        return torch.cat([x, feats], dim=-1) if feats.shape[-1] else x
+
+    def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Action mean and value for network inputs ``x`` (see :meth:`inputs`)."""
+        return self.actor(x), self.critic(x).squeeze(-1)
+
+    def value(self, x: torch.Tensor) -> torch.Tensor:
+        """State value for network inputs ``x``."""
+        return self.critic(x).squeeze(-1)
+
+    def log_prob(self, mean: torch.Tensor, actions: torch.Tensor, act_mask: torch.Tensor) -> torch.Tensor:
+        """Gaussian log-density of ``actions``, summed over real action entries."""
+        log_std = self.log_std.expand_as(mean)
+        z = (actions - mean) / log_std.exp()
+        per = -0.5 * z**2 - log_std - 0.5 * math.log(2 * math.pi)
+        return (per * act_mask).sum(-1)
+
+    def entropy(self, act_mask: torch.Tensor) -> torch.Tensor:
+        """Entropy of the action distribution over real action entries, per sample."""
+        per = self.log_std + 0.5 * (1.0 + math.log(2 * math.pi))
+        return (per * act_mask).sum(-1)
+
+    @torch.no_grad()
+    def act(
+        self,
+        obs: torch.Tensor,
+        feats: torch.Tensor,
+        obs_mask: torch.Tensor | None = None,
+        deterministic: bool = True,
+        generator: torch.Generator | None = None,
+    ) -> torch.Tensor:
+        """Actions in [-1, 1] for raw observations (the mean when ``deterministic``)."""
+        mean = self.actor(self.inputs(obs, feats, obs_mask))
+        if not deterministic:
+            mean = mean + self.log_std.exp() * torch.randn(mean.shape, generator=generator)
+        return mean.clamp(-1.0, 1.0)

@@ -1,0 +1,199 @@
+"""Reduced vs full order on the four test animations, the 3x3 tolerance grid (thesis fig. 5.8), and
+the wall time of a 20-s episode of a 6-leg reduced robot on one core.
+
+Usage:
+    python bench/soft_fem/bench_reduction.py [--seconds 6] [--stage all|full|grid|episode]
+
+Needs the reductions in the cache: ``python -m coopt_soft_fem.build_reductions --grid``.
+Full-order trajectories are cached in ``$COOPT_SOFT_FEM_CACHE/bench_full_<s>s.npz``.
+Writes ``bench/soft_fem/results/reduction.json`` and ``fig58.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+from coopt_soft_fem.env import PressureMap  # noqa: E402
+from coopt_soft_fem.fem.mesh import LegGeometry  # noqa: E402
+from coopt_soft_fem.fem.reduced import ReducedModel  # noqa: E402
+from coopt_soft_fem.fem.scene import SimParams  # noqa: E402
+from coopt_soft_fem.reduction.build import cache_dir, load_reductions  # noqa: E402
+from coopt_soft_fem.reduction.snapshots import animate, gray_code  # noqa: E402
+
+OUT = Path(__file__).resolve().parent / "results"
+PMAP = PressureMap()
+RATE = 150.0 * PMAP.slope  # simulated kPa/s
+FWD = np.array([np.cos(np.radians(22.5)), np.sin(np.radians(22.5))])
+
+
+def animations(seconds: float):
+    """The four test animations of the thesis (design, regulators, targets(t) in simulator kPa)."""
+    hi = float(PMAP(np.array([90.0]))[0])
+    verts = gray_code(4)
+    hold = seconds / len(verts)
+
+    def hamiltonian(t):
+        return verts[min(int(t / hold), 15)] * hi
+
+    def baseline(t):
+        w = 2 * np.pi * t / 4.0
+        real = np.array([45 + 45 * np.sin(w), 45 + 45 * np.sin(w - np.radians(110)), 0.0])
+        return PMAP(real)
+
+    def alternate(t):
+        on = int(t / 1.0) % 2 == 0
+        return np.array([hi if on else 0.0, 0.0 if on else hi, 0.0])
+
+    return {
+        "hamiltonian": ((1, 2, 0, 0, 3, 4, 0, 0), 4, hamiltonian),
+        "baseline_gait": ((1, 1, 0, 0, 2, 2, 0, 0), 3, baseline),
+        "two_legs_90deg": ((1, 0, 2, 0, 0, 0, 0, 0), 3, alternate),
+        "six_legs_two_groups": ((1, 2, 1, 0, 2, 1, 2, 0), 3, alternate),
+    }
+
+
+def metrics(full: dict, red: dict) -> dict:
+    n = min(len(full["positions"]), len(red["positions"]))
+    xf, xr = full["positions"][:n], red["positions"][:n]
+    err = np.linalg.norm(xf - xr, axis=2)
+    rest = full["positions"][0]
+    disp_rms = float(np.sqrt(np.mean(np.sum((xf - rest[None]) ** 2, axis=2))))
+    dist_f = float((full["centre"][n - 1, :2] - full["centre"][0, :2]) @ FWD) / 10.0
+    dist_r = float((red["centre"][n - 1, :2] - red["centre"][0, :2]) @ FWD) / 10.0
+    return {"mean_l2_mm": float(err.mean()), "rms_mm": float(np.sqrt(np.mean(err**2))),
+            "rel_rms": float(np.sqrt(np.mean(err**2)) / max(disp_rms, 1e-12)), "motion_rms_mm": disp_rms,
+            "distance_full_cm": dist_f, "distance_reduced_cm": dist_r,
+            "distance_rel_err": abs(dist_r - dist_f) / max(abs(dist_f), 1e-9)}
+
+
+def run_full(seconds: float) -> dict:
+    path = cache_dir() / f"bench_full_{seconds:g}s.npz"
+    if path.exists():
+        with np.load(path) as z:
+            return json.loads(str(z["meta"])) | {k: {"positions": z[f"{k}_pos"], "centre": z[f"{k}_ctr"]}
+                                                 for k in animations(seconds)}
+    out, meta = {}, {}
+    for name, (design, nreg, targets) in animations(seconds).items():
+        t0 = time.time()
+        res = animate(design, nreg, targets, seconds, LegGeometry(), SimParams(), rate=RATE, every=5)
+        wall = time.time() - t0
+        print(f"full {name}: {wall:.1f} s wall for {seconds} s{' UNSTABLE' if res['unstable'] else ''}", flush=True)
+        out[name] = {"positions": res["positions"], "centre": res["centre"]}
+        meta[f"{name}_wall"] = wall
+        meta[f"{name}_unstable"] = bool(res["unstable"])
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(path, meta=np.array(json.dumps(meta)),
+                        **{f"{k}_pos": v["positions"] for k, v in out.items()},
+                        **{f"{k}_ctr": v["centre"] for k, v in out.items()})
+    return meta | out
+
+
+def run_reduced(seconds: float, mode_tol: float, hyper_tol: float, tangent_every: int = 1) -> dict:
+    leg, dsk = load_reductions(LegGeometry(), mode_tol, hyper_tol)
+    out = {}
+    for name, (design, nreg, targets) in animations(seconds).items():
+        t0 = time.time()
+        res = animate(design, nreg, targets, seconds, LegGeometry(), SimParams(tangent_every=tangent_every),
+                      rate=RATE, every=5, model_cls=ReducedModel, leg_reduction=leg, disk_reduction=dsk)
+        out[name] = {"positions": res["positions"], "centre": res["centre"], "wall": time.time() - t0,
+                     "unstable": bool(res["unstable"]), "modes": leg.num_modes, "elements": len(leg.elements)}
+    return out
+
+
+def episode_time(repeats: int = 2) -> dict:
+    from coopt_soft_fem.simulator import SoftFemSimulator
+    from coopt_soft_fem.space import SoftCrawlerSpace
+    from coopt_soft_fem.task import CrawlTask
+
+    res = {}
+    for te in (1, 4):
+        sim = SoftFemSimulator(tangent_every=te)
+        space, task = SoftCrawlerSpace(), CrawlTask()
+        space.name, task.name = "soft_crawler", "crawl"
+        env = sim.make_env(space, (1, 2, 3, 0, 1, 2, 3, 0), task)
+        rng = np.random.default_rng(0)
+        walls = []
+        for _ in range(repeats):
+            env.reset()
+            t0 = time.time()
+            done, ret = False, 0.0
+            while not done:
+                _, r, term, trunc, _ = env.step(rng.uniform(0, 90, 3))
+                ret += r
+                done = term or trunc
+            walls.append(time.time() - t0)
+        res[f"tangent_every_{te}"] = {"wall_s": walls, "return_cm": ret, "load": os.getloadavg()[0]}
+        print(f"20-s episode, 6 legs, tangent_every={te}: {walls} s", flush=True)
+    return res
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seconds", type=float, default=6.0)
+    ap.add_argument("--stage", default="all")
+    args = ap.parse_args()
+    OUT.mkdir(parents=True, exist_ok=True)
+    report_path = OUT / "reduction.json"
+    report = json.loads(report_path.read_text()) if report_path.exists() else {}
+    report["load_at_start"] = os.getloadavg()[0]
+    if args.stage in ("all", "episode"):
+        report["episode"] = episode_time()
+        report_path.write_text(json.dumps(report, indent=2))
+    if args.stage in ("all", "full", "grid"):
+        full = run_full(args.seconds)
+        report["full_wall_s"] = {k: full[f"{k}_wall"] for k in animations(args.seconds)}
+        grid = [(0.0032, 0.001)] + [(m, e) for m in (0.01, 0.0032, 0.001) for e in (0.01, 0.001, 0.0001)]
+        if args.stage == "full":
+            grid = grid[:1]
+        rows = []
+        for m, e in dict.fromkeys(grid):
+            for te in ((1, 4) if (m, e) == (0.0032, 0.001) else (1,)):
+                red = run_reduced(args.seconds, m, e, te)
+                per = {}
+                for name in animations(args.seconds):
+                    met = metrics(full[name], red[name])
+                    met.update(wall_reduced_s=red[name]["wall"], wall_full_s=full[f"{name}_wall"],
+                               speedup=full[f"{name}_wall"] / red[name]["wall"], unstable=red[name]["unstable"])
+                    per[name] = met
+                row = {"mode_tol": m, "hyper_tol": e, "tangent_every": te, "leg_modes": red[name]["modes"],
+                       "leg_elements": red[name]["elements"], "animations": per,
+                       "mean_l2_mm": float(np.mean([v["mean_l2_mm"] for v in per.values()])),
+                       "total_reduced_s": float(sum(v["wall_reduced_s"] for v in per.values()))}
+                rows.append(row)
+                print(json.dumps({k: v for k, v in row.items() if k != "animations"}), flush=True)
+                report["grid"] = rows
+                report_path.write_text(json.dumps(report, indent=2))
+        try:
+            import matplotlib
+
+            matplotlib.use("Agg")
+            import matplotlib.pyplot as plt
+
+            fig, ax = plt.subplots(figsize=(5.5, 4))
+            for r in rows:
+                if r["tangent_every"] != 1:
+                    continue
+                chosen = (r["mode_tol"], r["hyper_tol"]) == (0.0032, 0.001)
+                ax.scatter(r["total_reduced_s"], r["mean_l2_mm"], c="red" if chosen else "C0", zorder=3)
+                ax.annotate(f"{r['mode_tol']:g}/{r['hyper_tol']:g}", (r["total_reduced_s"], r["mean_l2_mm"]),
+                            fontsize=7)
+            ax.set_xlabel("time to simulate the 4 test animations (s, reduced)")
+            ax.set_ylabel("mean node error (mm)")
+            ax.set_yscale("log")
+            ax.set_title("MOR tolerance grid (mode tol / ECSW tol)")
+            fig.tight_layout()
+            fig.savefig(OUT / "fig58.png", dpi=130)
+        except Exception as exc:  # noqa: BLE001
+            print("plot failed:", exc)
+    report_path.write_text(json.dumps(report, indent=2))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,15 @@
+# Our FEM. mode=reduced loads the cached modular reduction (build: python -m coopt_soft_fem.build_reductions).
+name: soft_fem
+mode: reduced
+mode_tol: 0.0032
+hyper_tol: 0.001
+dt: 0.01
+rayleigh_mass: 0.1
+rayleigh_stiffness: 0.1
+friction: 1.2
+p_max: 90.0
+rate: 150.0
+control_period: 1.0
+pressure_map: {real: [10.0, 90.0], sim: [29.5, 343.5]}
+tangent_every: 1
+leg: {}

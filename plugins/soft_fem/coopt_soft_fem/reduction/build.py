@@ -1,0 +1,128 @@
+"""Build (or load from the cache) the modular reduction of the crawler: one leg, one disk.
+
+The cache lives in ``$COOPT_SOFT_FEM_CACHE`` (default ``~/.cache/coopt_soft_fem``), falling back
+to reductions shipped inside the package; files are keyed by mesh hash, tolerances and the
+snapshot recipe. Build from the command line with ``python -m coopt_soft_fem.build_reductions``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from coopt_core.errors import ConfigError
+from coopt_soft_fem.fem.mesh import DEFAULT_LEG, LegGeometry
+from coopt_soft_fem.fem.robot import crawler_meshes
+from coopt_soft_fem.fem.scene import SimParams
+from coopt_soft_fem.reduction.ecsw import ecsw
+from coopt_soft_fem.reduction.part import PartReduction
+from coopt_soft_fem.reduction.pod import orthonormal_basis, pod_basis, rigid_planar_modes
+from coopt_soft_fem.reduction.snapshots import animate, hypercube_schedule
+
+RECIPE_VERSION = 1
+PACKAGED = Path(__file__).resolve().parent.parent / "data" / "reductions"
+
+# Snapshot designs (slot entries = independent regulator index + 1) and hypercube hold times.
+SNAPSHOT_DESIGNS: list[tuple[tuple[int, ...], float]] = [
+    ((1, 0, 0, 2, 0, 3, 0, 0), 0.5),
+    ((0, 1, 0, 2, 0, 3, 0, 4), 0.35),
+    ((1, 2, 0, 3, 4, 0, 5, 6), 0.15),
+]
+
+
+def cache_dir() -> Path:
+    """Where reductions are written."""
+    return Path(os.environ.get("COOPT_SOFT_FEM_CACHE", Path.home() / ".cache" / "coopt_soft_fem"))
+
+
+def reduction_key(geom: LegGeometry, mode_tol: float, hyper_tol: float, p_max: float) -> str:
+    """Cache key: mesh hashes, tolerances, snapshot recipe."""
+    leg, dsk = crawler_meshes(geom)
+    blob = json.dumps({"leg": leg.key(), "disk": dsk.key(), "mode_tol": mode_tol, "hyper_tol": hyper_tol,
+                       "p_max": p_max, "recipe": RECIPE_VERSION, "designs": SNAPSHOT_DESIGNS})
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def collect_snapshots(geom: LegGeometry, p_max: float, rate: float, params: SimParams | None = None,
+                      designs=None, every: int = 2, log=print) -> dict[str, np.ndarray]:
+    """Full-order hypercube animations of the snapshot designs; leg snapshots in the slot-0 frame."""
+    legs, disks = [], []
+    for design, hold in designs or SNAPSHOT_DESIGNS:
+        n = max(design)
+        targets, duration = hypercube_schedule(n, hold, p_max, rate)
+        t0 = time.time()
+        out = animate(design, n, targets, duration, geom, params, rate=rate, every=every)
+        log(f"  snapshots of {design}: {len(out['disk'])} states, {duration:.1f} s simulated in "
+            f"{time.time() - t0:.0f} s{' (UNSTABLE, truncated)' if out['unstable'] else ''}")
+        legs.append(out["leg"])
+        disks.append(out["disk"])
+    return {"leg": np.concatenate(legs), "disk": np.concatenate(disks)}
+
+
+def reduce_part(mesh, snapshots: np.ndarray, mode_tol: float, hyper_tol: float) -> PartReduction:
+    """POD (plus planar rigid modes) and ECSW of one part from its snapshots.
+
+    The planar rigid modes (translations, yaw about the disk axis) are always in the basis, so they
+    are projected out of the snapshot displacements before the SVD; otherwise the robot's travel
+    dominates the singular-value energy and the tolerance discards the deformation modes.
+    """
+    t0 = time.time()
+    rigid = orthonormal_basis([rigid_planar_modes(mesh.nodes)])
+    flat = rigid.reshape(-1, rigid.shape[2])
+    disp = (snapshots - mesh.nodes[None]).reshape(len(snapshots), -1)
+    disp = disp - (disp @ flat) @ flat.T
+    pod, sv = pod_basis(disp.reshape(snapshots.shape), mode_tol)
+    basis = orthonormal_basis([rigid, pod])
+    elements, weights, res = ecsw(mesh, basis, snapshots, hyper_tol)
+    info = {"mode_tol": mode_tol, "hyper_tol": hyper_tol, "pod_modes": int(pod.shape[2]),
+            "modes": int(basis.shape[2]), "elements": int(len(elements)), "total_elements": int(mesh.num_tets),
+            "ecsw_residual": res, "snapshots": int(len(snapshots)), "singular_values": sv[:60].tolist(),
+            "build_seconds": time.time() - t0}
+    return PartReduction(basis, elements, weights, mesh.key(), info)
+
+
+def build_reductions(geom: LegGeometry = DEFAULT_LEG, mode_tol: float = 0.0032, hyper_tol: float = 0.001,
+                     p_max: float = 343.5, rate: float = 600.0, snapshots: dict | None = None,
+                     log=print) -> tuple[PartReduction, PartReduction]:
+    """Build the leg and disk reductions and write them to the cache."""
+    leg, dsk = crawler_meshes(geom)
+    snaps = snapshots or collect_snapshots(geom, p_max, rate, log=log)
+    red_leg = reduce_part(leg, snaps["leg"], mode_tol, hyper_tol)
+    red_disk = reduce_part(dsk, snaps["disk"], mode_tol, hyper_tol)
+    key = reduction_key(geom, mode_tol, hyper_tol, p_max)
+    for name, red in (("leg", red_leg), ("disk", red_disk)):
+        red.info["geometry"] = asdict(geom)
+        red.save(cache_dir() / f"{key}_{name}.npz")
+    log(f"  leg: {red_leg.info['modes']} modes, {red_leg.info['elements']}/{leg.num_tets} elements; "
+        f"disk: {red_disk.info['modes']} modes, {red_disk.info['elements']}/{dsk.num_tets} elements -> {cache_dir()}")
+    return red_leg, red_disk
+
+
+def load_reductions(geom: LegGeometry = DEFAULT_LEG, mode_tol: float = 0.0032, hyper_tol: float = 0.001,
+                    p_max: float = 343.5) -> tuple[PartReduction, PartReduction]:
+    """Load cached (or packaged) leg and disk reductions.
+
+    Raises:
+        ConfigError: If none was built for these meshes and tolerances, with the command that builds it.
+    """
+    key = reduction_key(geom, mode_tol, hyper_tol, p_max)
+    for folder in (cache_dir(), PACKAGED):
+        paths = [folder / f"{key}_{n}.npz" for n in ("leg", "disk")]
+        if all(p.exists() for p in paths):
+            leg, dsk = crawler_meshes(geom)
+            red = [PartReduction.load(p) for p in paths]
+            red[0].check_mesh(leg)
+            red[1].check_mesh(dsk)
+            return red[0], red[1]
+    raise ConfigError(
+        f"No reduction of this crawler (key {key}: mode_tol={mode_tol}, hyper_tol={hyper_tol}, "
+        f"leg geometry {geom}) is cached in {cache_dir()} or shipped in {PACKAGED}. Build it once with "
+        f"'python -m coopt_soft_fem.build_reductions --mode-tol {mode_tol} --hyper-tol {hyper_tol}' "
+        f"(minutes of full-order simulation), or use the simulator with mode=full."
+    )

@@ -1,0 +1,103 @@
+"""The ``soft_fem`` simulator: our corotational FEM, full order or modularly reduced."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any, ClassVar
+
+import numpy as np
+
+from coopt_core.design_space import Design, DesignSpace
+from coopt_core.errors import ConfigError, did_you_mean
+from coopt_core.simulator import EpisodicSimulator
+from coopt_core.task import Task
+from coopt_soft_fem.env import CrawlerEnv, PressureMap
+from coopt_soft_fem.fem.contact import ContactParams
+from coopt_soft_fem.fem.mesh import LegGeometry
+from coopt_soft_fem.fem.model import FullModel
+from coopt_soft_fem.fem.reduced import ReducedModel
+from coopt_soft_fem.fem.robot import crawler_scene
+from coopt_soft_fem.fem.scene import SimParams
+
+MODES = ("reduced", "full")
+
+
+class SoftFemSimulator(EpisodicSimulator):
+    """Soft crawlers on our own FEM.
+
+    Args:
+        mode: ``"reduced"`` (modular POD + ECSW, cached reduction) or ``"full"``.
+        mode_tol: POD tolerance of the reduction to load.
+        hyper_tol: ECSW tolerance of the reduction to load.
+        dt: Time step (s).
+        rayleigh_mass: Rayleigh mass coefficient.
+        rayleigh_stiffness: Rayleigh stiffness coefficient.
+        friction: Coulomb coefficient with the floor.
+        p_max: Largest regulator pressure (real kPa).
+        rate: Regulator slew rate (real kPa/s).
+        control_period: Seconds per action.
+        pressure_map: ``{"real": [a, b], "sim": [c, d]}``, the affine real -> simulated map.
+        tangent_every: Reduced model's tangent refresh interval (steps).
+        leg: Leg geometry overrides (see :class:`~coopt_soft_fem.fem.mesh.LegGeometry`).
+    """
+
+    accepts: ClassVar[tuple[str, ...]] = ("soft_crawler",)
+    tasks: ClassVar[tuple[str, ...]] = ("crawl",)
+
+    def __init__(self, mode: str = "reduced", mode_tol: float = 0.0032, hyper_tol: float = 0.001,
+                 dt: float = 0.01, rayleigh_mass: float = 0.1, rayleigh_stiffness: float = 0.1,
+                 friction: float = 1.2, p_max: float = 90.0, rate: float = 150.0, control_period: float = 1.0,
+                 pressure_map: dict | None = None, tangent_every: int = 1, leg: dict | None = None) -> None:
+        if mode not in MODES:
+            raise ConfigError(f"sim.mode '{mode}' is not a soft_fem mode.{did_you_mean(mode, MODES)} "
+                              f"Valid options: {', '.join(repr(m) for m in MODES)}.")
+        if not 0 < dt <= 0.05:
+            raise ConfigError(f"sim.dt must lie in (0, 0.05] s; got {dt!r}.")
+        if not 0 < p_max <= 200:
+            raise ConfigError(f"sim.p_max must lie in (0, 200] kPa; got {p_max!r}.")
+        try:
+            self.geom = LegGeometry(**(leg or {}))
+        except TypeError as exc:
+            raise ConfigError(f"sim.leg has an unknown field: {exc}.") from None
+        pm = pressure_map or {"real": [10.0, 90.0], "sim": [29.5, 343.5]}
+        try:
+            self.pressure_map = PressureMap(tuple(pm["real"]), tuple(pm["sim"]))
+        except (KeyError, TypeError, ValueError):
+            raise ConfigError(f"sim.pressure_map must be {{real: [a, b], sim: [c, d]}}; got {pm!r}.") from None
+        self.mode = mode
+        self.mode_tol, self.hyper_tol = float(mode_tol), float(hyper_tol)
+        self.params = SimParams(dt=dt, rayleigh_mass=rayleigh_mass, rayleigh_stiffness=rayleigh_stiffness,
+                                contact=ContactParams(friction=friction), tangent_every=int(tangent_every))
+        self.p_max, self.rate, self.control_period = float(p_max), float(rate), float(control_period)
+        self._reductions = None
+
+    def reductions(self):
+        """The (leg, disk) reductions, loaded once from the cache."""
+        if self._reductions is None:
+            from coopt_soft_fem.reduction.build import load_reductions
+
+            self._reductions = load_reductions(self.geom, self.mode_tol, self.hyper_tol,
+                                               float(self.pressure_map(np.array([90.0]))[0]))
+        return self._reductions
+
+    def build_model(self, design: Design, mode: str | None = None):
+        """A full or reduced model of ``design`` (a validated crawler design)."""
+        mode = mode or self.mode
+        if mode == "full":
+            return FullModel(crawler_scene(design, self.geom, self.params))
+        leg, dsk = self.reductions()
+        return ReducedModel(crawler_scene(design, self.geom, self.params, leg, dsk))
+
+    def _make_env(self, space: DesignSpace, design: Design, task: Task, seed: int | None) -> CrawlerEnv:
+        angle = np.radians(float(task.params.get("forward_angle", 22.5)))
+        env = CrawlerEnv(self.build_model(design), np.array([np.cos(angle), np.sin(angle)]),
+                         float(task.params.get("episode_seconds", 20.0)), self.control_period, self.p_max,
+                         self.rate, self.pressure_map)
+        return env
+
+    def with_params(self, **changes: Any) -> SoftFemSimulator:
+        """A copy with some :class:`SimParams` fields changed (used by tests and benchmarks)."""
+        other = object.__new__(SoftFemSimulator)
+        other.__dict__.update(self.__dict__)
+        other.params = replace(self.params, **changes)
+        return other

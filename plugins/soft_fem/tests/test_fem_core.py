@@ -1,0 +1,170 @@
+"""Physics checks of the full-order FEM core."""
+
+import numpy as np
+import pytest
+from coopt_soft_fem.fem import mesh as M
+from coopt_soft_fem.fem.contact import ContactParams
+from coopt_soft_fem.fem.elements import elastic_forces, element_data
+from coopt_soft_fem.fem.model import FullModel
+from coopt_soft_fem.fem.pressure import chamber_volume, pressure_forces, pressure_jacobian_blocks
+from coopt_soft_fem.fem.scene import Part, Scene, SimParams
+from scipy.spatial.transform import Rotation
+
+
+@pytest.fixture(scope="module")
+def leg():
+    return M.pneunet_leg(M.LegGeometry(n_chambers=3))
+
+
+def _elems(mesh):
+    young = np.array([m.young for m in mesh.materials])[mesh.material]
+    nu = np.array([m.poisson for m in mesh.materials])[mesh.material]
+    return element_data(mesh.nodes[mesh.tets], young, nu)
+
+
+def test_mesh_is_valid(leg):
+    assert leg.volumes().min() > 0
+    assert len(leg.chamber_faces) > 0
+    # chamber surfaces are closed: every edge is shared by exactly two faces, once per direction
+    e = np.concatenate([leg.chamber_faces[:, [0, 1]], leg.chamber_faces[:, [1, 2]], leg.chamber_faces[:, [2, 0]]])
+    fwd = {tuple(x) for x in e}
+    assert all((b, a) in fwd for a, b in fwd)
+    assert chamber_volume(leg.nodes, leg.chamber_faces) > 0
+    disk = M.disk()
+    np.testing.assert_allclose(disk.nodes[disk.node_sets["slot0"]], leg.nodes[leg.node_sets["attach"]], atol=1e-12)
+
+
+def test_rigid_motion_gives_no_elastic_force(leg):
+    data = _elems(leg)
+    rng = np.random.default_rng(0)
+    scale = np.abs(data.stiffness).max() * 10.0
+    for _ in range(3):
+        r = Rotation.random(random_state=rng).as_matrix()
+        x = leg.nodes @ r.T + rng.normal(size=3) * 50
+        f, _ = elastic_forces(x[leg.tets], data)
+        assert np.abs(f).max() < 1e-10 * scale
+    # and forces of a deformed state rotate with it (objectivity)
+    xd = leg.nodes + rng.normal(scale=0.2, size=leg.nodes.shape)
+    f0, _ = elastic_forces(xd[leg.tets], data)
+    r = Rotation.random(random_state=rng).as_matrix()
+    f1, _ = elastic_forces((xd @ r.T + 3.0)[leg.tets], data)
+    np.testing.assert_allclose(f1, f0 @ r.T, atol=1e-9 * np.abs(f0).max())
+
+
+def test_pressure_force_is_volume_gradient(leg):
+    rng = np.random.default_rng(1)
+    x = leg.nodes + rng.normal(scale=0.3, size=leg.nodes.shape)
+    p = 37.0
+    f = pressure_forces(x, leg.chamber_faces, np.full(len(leg.chamber_faces), p))
+    nodes = np.unique(leg.chamber_faces)
+    eps = 1e-5
+    fd = np.zeros((len(nodes), 3))
+    for k, n in enumerate(nodes):
+        for d in range(3):
+            xp, xm = x.copy(), x.copy()
+            xp[n, d] += eps
+            xm[n, d] -= eps
+            fd[k, d] = p * (chamber_volume(xp, leg.chamber_faces) - chamber_volume(xm, leg.chamber_faces)) / (2 * eps)
+    np.testing.assert_allclose(f[nodes], fd, rtol=0, atol=1e-6 * np.abs(fd).max())
+    assert np.allclose(np.delete(f, nodes, axis=0), 0.0)
+    # the load Jacobian matches finite differences of the forces
+    rows, cols, blocks = pressure_jacobian_blocks(x, leg.chamber_faces, np.full(len(leg.chamber_faces), p))
+    jac = np.zeros((leg.num_nodes, 3, leg.num_nodes, 3))
+    np.add.at(jac, (rows, slice(None), cols), blocks)
+    n = nodes[3]
+    xp, xm = x.copy(), x.copy()
+    xp[n, 1] += eps
+    xm[n, 1] -= eps
+    col = (pressure_forces(xp, leg.chamber_faces, np.full(len(leg.chamber_faces), p))
+           - pressure_forces(xm, leg.chamber_faces, np.full(len(leg.chamber_faces), p))) / (2 * eps)
+    np.testing.assert_allclose(jac[:, :, n, 1], col, atol=1e-6 * np.abs(col).max())
+
+
+def test_cantilever_matches_beam_theory():
+    length, width, height, young, load = 80.0, 10.0, 10.0, 1000.0, 10.0
+    expected = load * length**3 / (3 * young * width * height**3 / 12)
+    errors = []
+    for cells in [(16, 2, 2), (32, 4, 4)]:
+        b = M.box((length, width, height), cells, M.Material(young, 0.0), 0.01, origin=(0, 0, 50))
+        fixed = np.nonzero(b.nodes[:, 0] < 1e-9)[0]
+        tip = np.nonzero(b.nodes[:, 0] > length - 1e-9)[0]
+        model = FullModel(Scene([Part(b, fixed=fixed)], params=SimParams(gravity=(0, 0, 0))))
+        model.gravity[:] = 0.0
+        model.gravity[tip, 2] = -load / len(tip)
+        assert model.solve_static(np.zeros(1)) < 1e-6
+        deflection = -(model.x[tip, 2].mean() - 55.0)
+        errors.append(abs(deflection - expected) / expected)
+    # linear tetrahedra are too stiff in bending (locking) and converge from below
+    assert errors[1] < errors[0]
+    assert errors[1] < 0.2
+
+
+def _block_on_slope(angle_deg: float, seconds: float = 0.6):
+    g = 9800.0
+    th = np.radians(angle_deg)
+    # flat, so it cannot tip over before it slides (tipping needs tan(angle) > 20 / 4)
+    cube = M.box((20, 20, 4), (2, 2, 1), M.Material(5000.0, 0.3), 0.01)
+    cube.node_sets["contact"] = np.nonzero(cube.nodes[:, 2] < 1e-9)[0]
+    prm = SimParams(gravity=(g * np.sin(th), 0.0, -g * np.cos(th)), rayleigh_mass=0.0, rayleigh_stiffness=0.0,
+                    contact=ContactParams(stiffness=5000.0, friction=1.2, slip_velocity=0.05))
+    model = FullModel(Scene([Part(cube)], params=prm))
+    for _ in range(10):  # settle
+        model.step(np.zeros(1))
+    x0, t0, v0 = model.x[:, 0].mean(), model.time, model.v[:, 0].mean()
+    steps = int(round(seconds / prm.dt))
+    for _ in range(steps):
+        assert model.step(np.zeros(1))
+    t = model.time - t0
+    return model.x[:, 0].mean() - x0 - v0 * t, t, g * (np.sin(th) - 1.2 * np.cos(th))
+
+
+@pytest.mark.parametrize("angle", [30.0, 45.0, 49.0])
+def test_block_sticks_below_friction_angle(angle):
+    assert np.tan(np.radians(angle)) < 1.2
+    slide, t, _ = _block_on_slope(angle)
+    # Only the regularised law's creep: steady speed eps * s / sqrt(1 - s^2) with s = tan / mu.
+    s = np.tan(np.radians(angle)) / 1.2
+    creep = 0.05 * s / np.sqrt(1 - s * s)
+    assert abs(slide) < 1.5 * creep * t + 0.02
+
+
+@pytest.mark.parametrize("angle", [55.0, 65.0])
+def test_block_slides_above_friction_angle(angle):
+    slide, t, accel = _block_on_slope(angle)
+    assert accel > 0
+    assert slide == pytest.approx(0.5 * accel * t**2, rel=0.05)
+
+
+def test_free_fall_is_implicit_euler():
+    cube = M.box((10, 10, 10), (1, 1, 1), M.Material(1000.0, 0.3), 0.01, origin=(0, 0, 100))
+    model = FullModel(Scene([Part(cube)], params=SimParams(rayleigh_mass=0.0, rayleigh_stiffness=0.0)))
+    for _ in range(10):
+        model.step(np.zeros(1))
+    # backward Euler: v_k = -g h k, x_k = x0 - g h^2 k(k+1)/2
+    np.testing.assert_allclose(model.x[:, 2].mean() - 105.0, -9800 * 1e-4 * 55, rtol=1e-9)
+
+
+def test_unstable_step_is_flagged_not_nan(leg):
+    prm = SimParams(gravity=(0, 0, 0), max_speed=50.0)
+    lifted = leg.transformed(np.eye(3), (0, 0, 50))
+    model = FullModel(Scene([Part(lifted, regulator=0, fixed=leg.node_sets["root"])], params=prm))
+    ok = True
+    for _ in range(20):
+        ok = model.step(np.array([5000.0]))
+        if not ok:
+            break
+    assert not ok and model.unstable and "max_speed" in model.reason
+    assert np.all(np.isfinite(model.x))
+    assert model.step(np.array([0.0])) is False  # stays stopped
+
+
+def test_pressure_bends_leg_toward_bottom(leg):
+    lifted = leg.transformed(np.eye(3), (0, 0, 50))
+    model = FullModel(Scene([Part(lifted, regulator=0, fixed=leg.node_sets["root"])],
+                            params=SimParams(gravity=(0, 0, 0))))
+    tip = leg.node_sets["tip"]
+    z = []
+    for p in (50.0, 100.0):
+        model.solve_static(np.array([p]))
+        z.append(model.x[tip, 2].mean() - lifted.nodes[tip, 2].mean())
+    assert z[0] < 0 and z[1] < 1.5 * z[0]  # bends down, more with more pressure

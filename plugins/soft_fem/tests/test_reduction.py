@@ -1,0 +1,169 @@
+"""Model-order reduction: POD, NNLS, ECSW, modular rotation, caching (tiny meshes only)."""
+
+import numpy as np
+import pytest
+import scipy.optimize as so
+from coopt_soft_fem.fem import mesh as M
+from coopt_soft_fem.fem.contact import ContactParams
+from coopt_soft_fem.fem.model import FullModel
+from coopt_soft_fem.fem.reduced import ReducedModel
+from coopt_soft_fem.fem.robot import crawler_meshes, crawler_scene, slot_rotation
+from coopt_soft_fem.fem.scene import SimParams
+from coopt_soft_fem.reduction import build as B
+from coopt_soft_fem.reduction.nnls import nnls_tol
+from coopt_soft_fem.reduction.part import PartReduction
+from coopt_soft_fem.reduction.pod import orthonormal_basis, pod_basis, rigid_planar_modes
+from coopt_soft_fem.reduction.snapshots import animate, gray_code, hypercube_schedule
+
+from coopt_core.errors import ConfigError
+
+TINY = M.LegGeometry(n_chambers=1, chamber_length=10.0)
+
+
+def test_nnls_matches_scipy_and_stops_at_tolerance():
+    rng = np.random.default_rng(0)
+    g = rng.normal(size=(50, 30))
+    b = rng.normal(size=50)
+    w, r = nnls_tol(g, b)
+    w2, r2 = so.nnls(g, b)
+    np.testing.assert_allclose(w, w2, atol=1e-10)
+    g = np.abs(rng.normal(size=(200, 300)))
+    b = g @ np.ones(300)
+    counts = []
+    for tol in (0.1, 0.01, 0.001):
+        w, r = nnls_tol(g, b, tol)
+        assert r <= tol and np.all(w >= 0)
+        assert np.linalg.norm(g @ w - b) / np.linalg.norm(b) == pytest.approx(r, rel=1e-6)
+        counts.append(int((w > 0).sum()))
+    assert counts[0] < counts[1] < counts[2] < 300
+
+
+def test_pod_tolerance_and_rigid_modes():
+    rng = np.random.default_rng(1)
+    n = 40
+    modes = np.linalg.qr(rng.normal(size=(3 * n, 5)))[0]
+    amps = rng.normal(size=(100, 5)) * np.array([10, 5, 1, 0.1, 0.01])
+    snaps = (amps @ modes.T).reshape(100, n, 3)
+    for tol, expect in ((0.1, 2), (0.01, 3), (1e-3, 4), (0.0, 5)):
+        basis, sv = pod_basis(snaps, tol)
+        k = basis.shape[2]
+        assert np.sqrt(max(0.0, 1.0 - (sv[:k] ** 2).sum() / (sv**2).sum())) <= tol + 1e-7
+        assert k == expect
+    rest = rng.normal(size=(n, 3)) * 30
+    basis = orthonormal_basis([rigid_planar_modes(rest), basis])
+    flat = basis.reshape(3 * n, -1)
+    np.testing.assert_allclose(flat.T @ flat, np.eye(flat.shape[1]), atol=1e-12)
+    # any yaw of the whole part, by any angle, is inside the span
+    for angle in (0.3, 2.0, -3.0):
+        d = (rest @ slot_rotation(0).T @ M.np.array([[np.cos(angle), -np.sin(angle), 0],
+                                                       [np.sin(angle), np.cos(angle), 0], [0, 0, 1]]).T) - rest
+        d = d + np.array([3.0, -2.0, 1.0])
+        resid = d.ravel() - flat @ (flat.T @ d.ravel())
+        assert np.abs(resid).max() < 1e-9 * np.abs(d).max()
+
+
+def test_gray_code_is_hamiltonian_path():
+    verts = gray_code(4)
+    assert len({tuple(v) for v in verts}) == 16
+    assert all(np.abs(a - b).sum() == 1 for a, b in zip(verts, verts[1:]))
+
+
+def _identity_scene(design, params):
+    leg, dsk = crawler_meshes(TINY)
+    return crawler_scene(design, TINY, params, PartReduction.identity(leg), PartReduction.identity(dsk))
+
+
+def test_all_modes_all_elements_reproduce_full_model():
+    design = (1, 0, 0, 2, 0, 0, 0, 0)
+    # Off the floor (no contact switching): agreement to round-off, with pressure, ties and damping.
+    prm = SimParams(contact=ContactParams(floor_z=-1000.0))
+    full, red = FullModel(crawler_scene(design, TINY, prm)), ReducedModel(_identity_scene(design, prm))
+    for k in range(12):
+        p = np.array([300.0 * min(1.0, k / 6), 100.0, 0.0])
+        assert full.step(p) and red.step(p)
+    scale = np.abs(full.positions() - full.rest).max()
+    assert scale > 1.0
+    assert np.abs(full.positions() - red.positions()).max() < 1e-8 * scale
+    # On the floor with friction: equal up to contact active-set round-off.
+    prm = SimParams()
+    full, red = FullModel(crawler_scene(design, TINY, prm)), ReducedModel(_identity_scene(design, prm))
+    for k in range(25):
+        p = np.array([300.0 * min(1.0, k / 10), 0.0, 0.0])
+        assert full.step(p) and red.step(p)
+    assert np.abs(full.positions() - red.positions()).max() < 1e-2
+
+
+@pytest.fixture(scope="module")
+def tiny_snapshots():
+    targets, duration = hypercube_schedule(2, 0.1, 300.0, 600.0)
+    out = animate((1, 0, 0, 0, 2, 0, 0, 0), 2, targets, duration, TINY, rate=600.0, every=1)
+    assert not out["unstable"]
+    return out
+
+
+def test_basis_rotation_is_exact_for_a_rotated_mesh(tiny_snapshots):
+    leg, _ = crawler_meshes(TINY)
+    red = B.reduce_part(leg, tiny_snapshots["leg"], 1e-4, 0.01)
+    for slot in (1, 3, 6):
+        rot = slot_rotation(slot)
+        rotated_mesh = leg.transformed(rot)
+        # snapshots of the same motions seen in the rotated mesh's frame
+        snaps_rot = tiny_snapshots["leg"] @ rot.T
+        direct = B.reduce_part(rotated_mesh, snaps_rot, 1e-4, 0.01)
+        assert direct.num_modes == red.num_modes
+        a = red.rotated(rot).reshape(-1, red.num_modes)
+        b = direct.basis.reshape(-1, direct.num_modes)
+        # same subspace: projecting one onto the other loses nothing
+        assert np.abs(b - a @ (a.T @ b)).max() < 1e-8
+        np.testing.assert_array_equal(np.sort(direct.elements), np.sort(red.elements))
+
+
+def test_rotated_slot_motion_is_rotated_motion(tiny_snapshots):
+    """A leg reduced once moves identically in every slot, up to the slot rotation (on the floor)."""
+    from coopt_soft_fem.fem.scene import Part, Scene
+
+    leg, _ = crawler_meshes(TINY)
+    red_leg = B.reduce_part(leg, tiny_snapshots["leg"], 1e-4, 0.01)
+    runs = {}
+    for slot in (0, 3):
+        part = Part(leg, rotation=slot_rotation(slot), regulator=0, reduction=red_leg)
+        model = ReducedModel(Scene([part], n_regulators=1))
+        for k in range(25):
+            assert model.step(np.array([300.0 * min(1, k / 8)]))
+        runs[slot] = model.positions()
+    assert np.abs(runs[0] - leg.nodes).max() > 0.5
+    np.testing.assert_allclose(runs[3], runs[0] @ slot_rotation(3).T, atol=1e-7)
+
+
+def test_reduced_model_tracks_full_model(tiny_snapshots):
+    leg, dsk = crawler_meshes(TINY)
+    red_leg = B.reduce_part(leg, tiny_snapshots["leg"], 1e-6, 1e-4)
+    red_disk = B.reduce_part(dsk, tiny_snapshots["disk"], 1e-6, 1e-4)
+    assert red_leg.info["elements"] < leg.num_tets
+    design = (1, 0, 0, 0, 2, 0, 0, 0)
+    targets, duration = hypercube_schedule(2, 0.1, 300.0, 600.0)
+    full = animate(design, 2, targets, duration, TINY, rate=600.0, every=1)
+    red = animate(design, 2, targets, duration, TINY, rate=600.0, every=1, model_cls=ReducedModel,
+                  leg_reduction=red_leg, disk_reduction=red_disk)
+    motion = np.abs(full["positions"] - full["positions"][:1]).max()
+    err = np.linalg.norm(full["positions"] - red["positions"], axis=2).mean()
+    assert err < 0.05 * motion  # training animation, so close; benchmarks test generalisation
+
+
+def test_reduction_file_roundtrip_and_cache_errors(tmp_path, monkeypatch, tiny_snapshots):
+    leg, dsk = crawler_meshes(TINY)
+    red = B.reduce_part(leg, tiny_snapshots["leg"], 1e-3, 0.01)
+    red.save(tmp_path / "r.npz")
+    back = PartReduction.load(tmp_path / "r.npz")
+    np.testing.assert_array_equal(back.basis, red.basis)
+    np.testing.assert_array_equal(back.elements, red.elements)
+    assert back.info["modes"] == red.info["modes"]
+    with pytest.raises(ConfigError, match="cannot be used with mesh"):
+        back.check_mesh(dsk)
+    monkeypatch.setattr(B, "PACKAGED", tmp_path / "none")
+    monkeypatch.setenv("COOPT_SOFT_FEM_CACHE", str(tmp_path / "cache"))
+    with pytest.raises(ConfigError, match="build_reductions"):
+        B.load_reductions(TINY, 0.5, 0.5)
+    (tmp_path / "bad.npz").write_text("not a zip")
+    with pytest.raises(ConfigError, match="Cannot read"):
+        PartReduction.load(tmp_path / "bad.npz")

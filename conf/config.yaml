@@ -22,7 +22,10 @@ hydra:
     dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}_${space.name}
     subdir: ${hydra.job.num}
   job:
+    name: coopt
     chdir: false
+  help:
+    app_name: coopt run
   launcher:
     n_jobs: ${oc.env:COOPT_SWEEP_JOBS,2}
   job_logging:

@@ -9,6 +9,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 SMOKE = ["+space=pendulum_arm", "budget=smoke", "progress=false"]
 
 
@@ -119,3 +121,21 @@ def test_sweep_then_compare_then_eval_and_report(cli):
 def test_eval_of_missing_dir_is_user_error(cli):
     assert_user_error(cli("eval", "nowhere"), "does not exist")
     assert_user_error(cli("compare", "nowhere"), "does not exist")
+
+
+def test_no_space_runs_the_default_experiment(cli):
+    from coopt_core.registry import Registry
+
+    if "beacon_grid" not in Registry().names("space"):
+        pytest.skip("the beacons plugin is not installed")
+    res = cli("run", "budget=smoke", "progress=false", "hydra.run.dir=default")
+    assert res.returncode == 0, res.stderr
+    summary = json.loads((cli.cwd / "default" / "summary.json").read_text())
+    assert summary["space"] == "beacon_grid" and summary["sim"] == "rf_propagation"
+    assert "rmse" in res.stdout.lower()
+
+
+def test_help_lists_groups_from_plugins(cli):
+    res = cli("run", "--help")
+    assert res.returncode == 0, res.stderr
+    assert "space: " in res.stdout and "pendulum_arm" in res.stdout and "budget: default, paper, smoke" in res.stdout

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from coopt_core.algorithm import Algorithm, RunResult
-from coopt_core.algorithms.leaderboard import Leaderboard
+from coopt_core.algorithms.design_search import SequentialDesignSearch
 from coopt_core.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -85,7 +85,7 @@ class FixedDesign(Algorithm):
         return RunResult(best_design=self.design, best_score=score, top_designs=[(self.design, score)])
 
 
-class RandomSearch(Algorithm):
+class RandomSearch(SequentialDesignSearch):
     """Sample designs from the space and train a fresh controller for each, splitting the budget.
 
     Args:
@@ -97,90 +97,11 @@ class RandomSearch(Algorithm):
         top_k: Number of best designs kept.
     """
 
-    progress_unit = "env steps"
-    requires = ("trainer",)
+    def _start(self, ctx: RunContext) -> None:
+        self._rng = np.random.default_rng([ctx.seed, 0x5EA])
 
-    def __init__(
-        self,
-        total_steps: int,
-        num_designs: int,
-        steps_per_iter: int,
-        envs: int = 8,
-        eval_episodes: int = 5,
-        top_k: int = 5,
-    ) -> None:
-        _check_positive(total_steps=total_steps, num_designs=num_designs, steps_per_iter=steps_per_iter, envs=envs)
-        self.total_steps, self.num_designs = int(total_steps), int(num_designs)
-        self.steps_per_iter, self.envs = int(steps_per_iter), int(envs)
-        self.eval_episodes, self.top_k = int(eval_episodes), int(top_k)
-        self.env_steps = 0
-        self.design_index = 0
-        self.design_steps = 0
-        self.designs_json: list[Any] = []
+    def _ask(self) -> Design:
+        return self.ctx.space.sample(1, self._rng)[0]
 
-    @property
-    def steps_per_design(self) -> int:
-        """Budget of each design's controller."""
-        return max(1, self.total_steps // self.num_designs)
-
-    def setup(self, ctx: RunContext) -> None:
-        self.designs = ctx.space.sample(self.num_designs, ctx.np_rng)
-        self.designs_json = [ctx.space.to_json(d) for d in self.designs]
-        self.trainer: ControllerTrainer = ctx.make("trainer")
-        self.trainer.setup(ctx)
-        self.leaderboard = Leaderboard(ctx.space, self.top_k)
-        self.scores: list[float] = []
-
-    def step(self, ctx: RunContext) -> dict[str, Any]:
-        design: Design = self.designs[self.design_index]
-        steps = min(self.steps_per_iter, self.steps_per_design - self.design_steps)
-        res = self.trainer.train([design] * self.envs, steps)
-        self.env_steps += res.env_steps
-        self.design_steps += res.env_steps
-        out: dict[str, Any] = {"env_steps": self.env_steps, "design_index": self.design_index, **res.metrics}
-        if self.design_steps >= self.steps_per_design:
-            score = self.trainer.evaluate(design, self.eval_episodes, seed=ctx.seed)
-            self.scores.append(score)
-            self.leaderboard.add(design, score)
-            out["design_score"] = score
-            self.design_index += 1
-            self.design_steps = 0
-            if self.design_index < self.num_designs:
-                self.trainer.reset_controller()
-        return out
-
-    def progress(self) -> tuple[int, int]:
-        if self.design_index >= self.num_designs:
-            return self.total_steps, self.total_steps
-        return min(self.env_steps, self.total_steps - 1), self.total_steps
-
-    def best_so_far(self) -> float | None:
-        return self.leaderboard.best_score
-
-    def state_dict(self) -> dict[str, Any]:
-        return {
-            "env_steps": self.env_steps,
-            "design_index": self.design_index,
-            "design_steps": self.design_steps,
-            "designs": self.designs_json,
-            "scores": list(self.scores),
-            "leaderboard": self.leaderboard.state_dict(),
-            "trainer": self.trainer.state_dict(),
-        }
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        self.env_steps = int(state["env_steps"])
-        self.design_index = int(state["design_index"])
-        self.design_steps = int(state["design_steps"])
-        self.designs_json = list(state["designs"])
-        self.designs = [self.trainer.ctx.space.from_json(d) for d in self.designs_json]
-        self.scores = [float(s) for s in state["scores"]]
-        self.leaderboard.load_state_dict(state["leaderboard"])
-        self.trainer.load_state_dict(state["trainer"])
-
-    def result(self, ctx: RunContext) -> RunResult:
-        top = self.leaderboard.top()
-        if not top:
-            raise ConfigError("random_search finished without scoring a design; raise algorithm.total_steps.")
-        return RunResult(best_design=top[0][0], best_score=top[0][1], top_designs=top,
-                         extra={"design_scores": self.scores})
+    def _tell(self, design: Design, score: float) -> None:
+        pass

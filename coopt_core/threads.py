@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import time
 
 
 def available_cores() -> int:
@@ -13,17 +14,44 @@ def available_cores() -> int:
         return os.cpu_count() or 1
 
 
-def free_cores() -> int:
-    """Cores not busy with other work, from the 1-minute load average (at least 1).
+def busy_cores(interval: float = 0.1) -> float | None:
+    """Cores kept busy by other processes right now, from ``/proc/stat`` over ``interval`` seconds.
 
-    The load average counts this process too (it is running while it asks), so one core's worth of
-    load is taken to be our own.
+    This process sleeps while it measures, so it does not count itself. None where ``/proc/stat``
+    cannot be read.
+    """
+
+    def sample() -> list[int]:
+        with open("/proc/stat") as fh:
+            return [int(v) for v in fh.readline().split()[1:]]
+
+    try:
+        before = sample()
+        time.sleep(interval)
+        after = sample()
+    except (OSError, ValueError):
+        return None
+    delta = [b - a for a, b in zip(before, after)]
+    total = sum(delta)
+    if total <= 0:
+        return None
+    idle = delta[3] + (delta[4] if len(delta) > 4 else 0)  # idle + iowait
+    return (os.cpu_count() or 1) * (1.0 - idle / total)
+
+
+def free_cores() -> int:
+    """Cores not busy with other work (at least 1).
+
+    Measured from ``/proc/stat`` over a tenth of a second (the load average lags by a minute);
+    elsewhere from the 1-minute load average, less one core's worth taken to be this process.
     """
     cores = available_cores()
-    try:
-        busy = max(0.0, os.getloadavg()[0] - 1.0)
-    except OSError:  # pragma: no cover
-        busy = 0.0
+    busy = busy_cores()
+    if busy is None:
+        try:
+            busy = max(0.0, os.getloadavg()[0] - 1.0)
+        except OSError:  # pragma: no cover
+            busy = 0.0
     return max(1, min(cores, int(cores - busy + 0.5)))
 
 

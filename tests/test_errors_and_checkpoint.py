@@ -37,3 +37,21 @@ def test_rng_state_round_trip(tmp_path):
     rng2, gen2 = np.random.default_rng(0), torch.Generator().manual_seed(0)
     restore_rng_state(load_tensors(tmp_path / "s.pt"), rng2, gen2)
     assert (rng2.random(), torch.rand(1, generator=gen2).item(), torch.rand(1).item()) == a
+
+
+def test_busy_cores_sees_a_spinning_process():
+    import subprocess
+    import sys
+    import time
+
+    from coopt_core.threads import available_cores, busy_cores, free_cores
+
+    spinner = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        time.sleep(0.3)
+        assert busy_cores(0.3) >= 0.8
+        if available_cores() == 2:
+            assert free_cores() == 1
+    finally:
+        spinner.kill()
+        spinner.wait()

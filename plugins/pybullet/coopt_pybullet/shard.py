@@ -4,7 +4,16 @@ One DIRECT client per shard (per worker process); its ``k`` robots stand in para
 world (4 m apart along y, collision filters keep them from touching each other) and advance with a
 single ``stepSimulation`` per control step (``numSubSteps = frame_skip``, as Roboschool). Robots are
 built with ``createMultiBody`` (no files): masses, inertial frames and principal inertias are set to
-the description's exactly, then joint limits, damping and friction through ``changeDynamics``.
+the description's exactly, then joint limits and friction through ``changeDynamics``.
+
+PyBullet's ``jointDamping`` is an explicit torque ``-c qdot`` per physics step, unstable once
+``dt c / I > 2`` (a graph-grammar ball joint's roll hinge turns a thin limb, I ~ 6e-4 kg m^2,
+against c = 1..3 at dt = 4.1 ms). It is kept where the joint's own link makes ``dt c / I`` small
+(Roboschool's robots: unchanged); for the other joints each control step sets a zero-velocity motor whose
+force is capped at ``c |qdot|`` (the joint's last measured speed): the solver applies that viscous
+torque but never more than stops the joint, so damping dissipates and cannot diverge. Joint
+stiffness and armature are not modelled in PyBullet (as in ``pybullet_envs``' MJCF loading).
+Resetting with reset noise lifts a robot whose limbs were swung into the ground clear of it.
 A new design removes the old body and builds the new one; the client is never reconnected.
 """
 
@@ -14,7 +23,7 @@ import math
 
 import numpy as np
 import pybullet as p
-from coopt_robot.description import Link, RobotDescription
+from coopt_robot.description import Joint, Link, RobotDescription
 from coopt_robot.inertia import link_inertial, mat_to_quat, principal
 from coopt_robot.locomotion import LocomotionTask, RigidShard, RobotState
 from coopt_robot.terrain import Terrain
@@ -22,6 +31,10 @@ from coopt_robot.terrain import Terrain
 LANE = 4.0
 """Distance between robots of one shard along y (metres)."""
 _GROUND_GROUP, _ROBOT_GROUP = 1, 2
+EXPLICIT_DAMPING_LIMIT = 0.05
+"""Largest ``dt c / I_own`` left to PyBullet's explicit joint damping. Explicit damping diverges above
+2 for the effective inertia, which a floating robot's counter-rotating links make far smaller than
+the joint's own link's ``I_own`` (grammar limbs diverge at 0.3; Roboschool's joints are below 0.035)."""
 
 
 def _xyzw(q: tuple[float, ...] | np.ndarray) -> list[float]:
@@ -43,6 +56,11 @@ class _Built:
         self.torso_link = link_index[robot.root.name]
         self.joints = [joint_index[a.joint] for a in robot.actuators]
         self.gear = np.array([a.gear for a in robot.actuators])
+        self.motor_damping = np.zeros(len(self.joints))
+        """Viscous damping per actuated joint applied by the zero-velocity motor (0: none or explicit)."""
+        self.damped = False
+        self.qd = np.zeros(len(self.joints))
+        """Joint speeds at the last read (the motor's force cap is ``motor_damping * |qd|``)."""
         self.links = [link_index[lk.name] for lk in robot.links() if link_index[lk.name] >= 0]
         self.has_base_link = link_index[robot.root.name] == -1
         self.root_joints = [joint_index[n] for n in ("rootx", "rootz", "rooty")] if robot.root_joint == "planar" else []
@@ -167,6 +185,7 @@ class PybulletShard(RigidShard):
         link_index: dict[str, int] = {}
         joint_index: dict[str, int] = {}
         joint_specs = []  # (link index, Joint)
+        link_by_index: dict[int, Link] = {}
 
         def inertial(link: Link) -> tuple[float, list[float], list[float], np.ndarray]:
             m, com, inertia = link_inertial(link)
@@ -221,6 +240,7 @@ class PybulletShard(RigidShard):
             if parent == -1 and robot.root_joint != "planar":
                 lpos, lorn = p.multiplyTransforms(to_inertial[0], to_inertial[1], lpos, lorn)
             idx = add_link(lk.name, parent, lpos, lorn, jt, axis, lk)
+            link_by_index[idx] = lk
             link_index[lk.name] = idx
             if j is not None:
                 joint_index[j.name] = idx
@@ -243,9 +263,12 @@ class PybulletShard(RigidShard):
 
             raise InvalidDesignError(f"PyBullet cannot build robot '{robot.name}'.")
         # one changeDynamics per link: exact principal inertias (createMultiBody would derive them
-        # from the shapes), friction, no velocity damping, and the joint's limits and damping
+        # from the shapes), friction, no velocity damping, the joint's limits and (explicit) damping
         friction = {link_index[lk.name]: max(g.friction for g in lk.geoms) for lk in links if lk.geoms}
         joint_of = dict(joint_specs)
+        actuated = {a.joint for a in robot.actuators}
+        implicit = {li: j.name in actuated and self._needs_implicit_damping(link_by_index[li], j)
+                    for li, j in joint_specs}
         for li in [-1, *range(len(masses))]:
             p.setCollisionFilterGroupMask(body, li, _ROBOT_GROUP, _GROUND_GROUP, physicsClientId=c)
             kw: dict = {}
@@ -259,7 +282,8 @@ class PybulletShard(RigidShard):
                 kw["lateralFriction"] = friction[li]
             j = joint_of.get(li)
             if j is not None:
-                kw["jointDamping"] = j.damping
+                if not implicit[li]:
+                    kw["jointDamping"] = j.damping
                 if j.range is not None:
                     kw.update(jointLowerLimit=j.range[0], jointUpperLimit=j.range[1], jointLimitForce=self.limit_force)
             if kw:
@@ -267,7 +291,30 @@ class PybulletShard(RigidShard):
         all_joints = list(range(len(masses)))
         p.setJointMotorControlArray(body, all_joints, p.VELOCITY_CONTROL, forces=[0.0] * len(all_joints),
                                     physicsClientId=c)
-        return _Built(robot, body, lane_y, link_index, joint_index, np.asarray(bcom), bq)
+        built = _Built(robot, body, lane_y, link_index, joint_index, np.asarray(bcom), bq)
+        # the motor damps only the joints PyBullet's explicit damping cannot
+        built.motor_damping = np.array([joint_of[joint_index[a.joint]].damping if implicit[joint_index[a.joint]]
+                                        else 0.0 for a in robot.actuators], dtype=np.float64)
+        built.damped = bool(np.any(built.motor_damping > 0))
+        return built
+
+    def _needs_implicit_damping(self, link: Link, joint: Joint) -> bool:
+        """Whether PyBullet's explicit damping of ``joint`` could diverge at the physics step.
+
+        The bound uses the joint's own link's inertia about the joint axis (a lower bound of the
+        inertia the joint moves, descendants ignored), so doubtful joints go to the implicit motor.
+        """
+        if joint.damping <= 0.0:
+            return False
+        if joint.type != "hinge":
+            return True
+        m, com, inertia = link_inertial(link)
+        axis = np.asarray(joint.axis, dtype=np.float64)
+        axis = axis / np.linalg.norm(axis)
+        r = np.asarray(com, dtype=np.float64)
+        about_joint = np.asarray(inertia) + m * (r @ r * np.eye(3) - np.outer(r, r))
+        moment = float(axis @ about_joint @ axis)
+        return self._dt[0] * joint.damping / max(moment, 1e-12) > EXPLICIT_DAMPING_LIMIT
 
     def build(self, robots: list[RobotDescription], terrain: Terrain, task: LocomotionTask) -> None:
         self._setup_world(terrain, task, len(robots))
@@ -291,11 +338,36 @@ class PybulletShard(RigidShard):
             p.resetBaseVelocity(b.body, [0, 0, 0], [0, 0, 0], physicsClientId=c)
         for jidx, val in zip(b.joints, q):
             p.resetJointState(b.body, jidx, float(val), 0.0, physicsClientId=c)
+        b.qd = np.zeros(len(b.joints))
+        depth = self._penetration(b)
+        if depth > 0.0:
+            # reset noise can swing a limb into the ground; PyBullet resolves such an overlap with a
+            # large corrective impulse, so the robot starts lifted clear of it instead
+            if r.root_joint == "planar":
+                p.resetJointState(b.body, b.root_joints[1], root_pos[2] - r.spawn_pos[2] + depth, 0.0,
+                                  physicsClientId=c)
+            else:
+                com_pos, com_orn = p.getBasePositionAndOrientation(b.body, physicsClientId=c)
+                p.resetBasePositionAndOrientation(b.body, [com_pos[0], com_pos[1], com_pos[2] + depth], com_orn,
+                                                  physicsClientId=c)
+
+    def _penetration(self, b: _Built) -> float:
+        """How far robot ``b``'s lowest collision box reaches below the ground under it (0 if clear)."""
+        c, terrain = self.client, self._terrain
+        assert terrain is not None
+        lows = [p.getAABB(b.body, li, physicsClientId=c) for li in ([-1] if b.has_base_link else []) + b.links]
+        lo = np.array([a[0] for a in lows])
+        hi = np.array([a[1] for a in lows])
+        ground = terrain.height(0.5 * (lo[:, 0] + hi[:, 0]), 0.5 * (lo[:, 1] + hi[:, 1]) - b.lane_y)
+        return float(max(0.0, np.max(ground - lo[:, 2])))
 
     def step(self, actions: np.ndarray) -> None:
         c = self.client
         for i, b in enumerate(self.built):
             n = len(b.joints)
+            if b.damped:
+                p.setJointMotorControlArray(b.body, b.joints, p.VELOCITY_CONTROL, targetVelocities=[0.0] * n,
+                                            forces=(b.motor_damping * np.abs(b.qd)).tolist(), physicsClientId=c)
             p.setJointMotorControlArray(b.body, b.joints, p.TORQUE_CONTROL,
                                         forces=(b.gear * actions[i, :n]).tolist(), physicsClientId=c)
         p.stepSimulation(physicsClientId=c)
@@ -326,7 +398,7 @@ class PybulletShard(RigidShard):
             js = p.getJointStates(b.body, b.joints, physicsClientId=c)
             n = len(js)
             out.q[i, :n] = [s[0] for s in js]
-            out.qd[i, :n] = [s[1] for s in js]
+            out.qd[i, :n] = b.qd = np.array([s[1] for s in js])
         out.stable[:] = True
         if out.contact.shape[1]:
             # one query for the whole world instead of one per robot

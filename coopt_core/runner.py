@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 import torch
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf, open_dict
 
 from coopt_core import hookspecs
 from coopt_core.algorithm import Algorithm, RunResult
@@ -105,7 +105,12 @@ class Run:
         self.registry = registry or get_registry()
 
     def _build(self) -> tuple[RunContext, Algorithm]:
-        configure_threads(self.cfg.get("threads"))
+        threads = configure_threads(self.cfg.get("threads"))
+        if self.cfg.get("threads") is None:
+            # Results depend on the thread count (float summation order): record the one used, so
+            # that a resumed or re-run copy of this config computes the same numbers.
+            with open_dict(self.cfg):
+                self.cfg.threads = threads
         ctx = build_context(self.cfg, self.run_dir, self.registry)
         algo = self.registry.create_from_config("algorithm", self.cfg.algorithm)
         algo.setup(ctx)

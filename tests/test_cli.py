@@ -47,6 +47,8 @@ def test_smoke_run_writes_run_directory(cli):
     for rel in ("config.yaml", "metrics.jsonl", "checkpoints/state.pt", "designs/best.json", "designs/top_k.json",
                 "plots/metrics.png"):
         assert (run / rel).exists(), rel
+    saved = (run / "config.yaml").read_text()
+    assert "threads: null" not in saved and "threads: " in saved  # the thread count used is recorded
     record = json.loads((run / "metrics.jsonl").read_text().splitlines()[0])
     assert {"iteration", "env_steps", "wall_time", "entropy"} <= set(record)
     assert str(run) in res.stdout

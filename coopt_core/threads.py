@@ -39,12 +39,21 @@ def busy_cores(interval: float = 0.1) -> float | None:
     return (os.cpu_count() or 1) * (1.0 - idle / total)
 
 
-def free_cores() -> int:
+_LAST: tuple[float, int] | None = None
+
+
+def free_cores(max_age: float = 5.0) -> int:
     """Cores not busy with other work (at least 1).
 
     Measured from ``/proc/stat`` over a tenth of a second (the load average lags by a minute);
     elsewhere from the 1-minute load average, less one core's worth taken to be this process.
+    A measurement younger than ``max_age`` seconds is reused: simulators ask every time they
+    build a batch, and the measurement sleeps.
     """
+    global _LAST
+    now = time.monotonic()
+    if _LAST is not None and now - _LAST[0] < max_age:
+        return _LAST[1]
     cores = available_cores()
     busy = busy_cores()
     if busy is None:
@@ -52,7 +61,9 @@ def free_cores() -> int:
             busy = max(0.0, os.getloadavg()[0] - 1.0)
         except OSError:  # pragma: no cover
             busy = 0.0
-    return max(1, min(cores, int(cores - busy + 0.5)))
+    free = max(1, min(cores, int(cores - busy + 0.5)))
+    _LAST = (time.monotonic(), free)
+    return free
 
 
 def configure_threads(threads: int | None = None) -> int:

@@ -51,7 +51,7 @@ def test_busy_cores_sees_a_spinning_process():
         time.sleep(0.3)
         assert busy_cores(0.3) >= 0.8
         if available_cores() == 2:
-            assert free_cores() == 1
+            assert free_cores(max_age=0) == 1
     finally:
         spinner.kill()
         spinner.wait()

@@ -10,6 +10,9 @@ seed: 0
 threads: null
 # Write a checkpoint every this many iterations (and always at the end).
 checkpoint_every: 1
+# Also keep a copy of the checkpoint when progress first reaches each of these fractions of the
+# budget (checkpoints/at_<fraction>.pt), e.g. [0.25, 0.5, 0.75, 1.0] to evaluate over training.
+keep_checkpoints: []
 # Number of best designs kept in designs/.
 top_k: 5
 # Show a progress bar on the terminal.

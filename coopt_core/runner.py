@@ -5,7 +5,8 @@ Run directory layout::
     config.yaml        resolved config (enough to reproduce or resume the run)
     metrics.jsonl      one record per iteration
     summary.json       best design, score, budget used, wall time, seed, versions
-    checkpoints/       state.pt (tensors, loaded with weights_only) + state.json (progress, RNG-free data)
+    checkpoints/       state.pt (tensors, loaded with weights_only) + state.json (progress, RNG-free data),
+                       plus kept copies at_<progress>.pt at the fractions of ``keep_checkpoints``
     designs/           best.json, top_k.json, plus simulator-native exports
     plots/             pictures
 """
@@ -122,6 +123,7 @@ class Run:
         Returns:
             The result, or None when stopped early by ``max_iterations``.
         """
+        keep = keep_fractions(self.cfg.get("keep_checkpoints"))
         self.run_dir.mkdir(parents=True, exist_ok=True)
         ctx, algo = self._build()
         iteration, wall = 0, 0.0
@@ -152,13 +154,24 @@ class Run:
                 record = {"iteration": iteration, "progress": done, "wall_time": time.perf_counter() - start}
                 writer.write({**record, **metrics})
                 bar.update(metrics)
-                if iteration % every == 0 or algo.finished:
+                due_keeps = [f for f in keep if done >= f * total and not self._kept(f).exists()]
+                if iteration % every == 0 or algo.finished or due_keeps:
                     self._checkpoint(ctx, algo, iteration, time.perf_counter() - start)
+                for fraction in due_keeps:
+                    save_tensors(self._kept(fraction), load_tensors(self.run_dir / CHECKPOINT))
         finally:
             bar.close()
         result = algo.result(ctx)
         self._finish(ctx, algo, result, iteration, time.perf_counter() - start)
         return result
+
+    def _kept(self, fraction: float) -> Path:
+        return self.run_dir / "checkpoints" / f"at_{fraction:.4g}.pt"
+
+    def kept_checkpoints(self) -> dict[float, Path]:
+        """The kept checkpoints of ``keep_checkpoints`` that exist, by progress fraction."""
+        found = {f: self._kept(f) for f in keep_fractions(self.cfg.get("keep_checkpoints"))}
+        return {f: p for f, p in found.items() if p.exists()}
 
     def _checkpoint(self, ctx: RunContext, algo: Algorithm, iteration: int, wall: float) -> None:
         save_tensors(
@@ -207,16 +220,38 @@ class Run:
         out = [plot_metrics(self.run_dir, unit), plot_sampled_returns(self.run_dir)]
         return [p for p in out if p is not None]
 
-    def load_finished(self) -> tuple[RunContext, Algorithm]:
-        """Rebuild a run's components and load its last checkpoint (for ``coopt eval`` and ``report``)."""
-        ckpt = self.run_dir / CHECKPOINT
+    def load_finished(self, checkpoint: Path | None = None) -> tuple[RunContext, Algorithm]:
+        """Rebuild a run's components and load a checkpoint (for ``coopt eval`` and ``report``).
+
+        Args:
+            checkpoint: The checkpoint file; default: the run's last one (``checkpoints/state.pt``).
+                A kept one (see :meth:`kept_checkpoints`) restores the run as it was at that point.
+        """
+        ckpt = Path(checkpoint) if checkpoint is not None else self.run_dir / CHECKPOINT
         if not ckpt.exists():
-            raise CooptError(f"'{self.run_dir}' has no checkpoint ({CHECKPOINT}); nothing to load.")
+            raise CooptError(f"'{self.run_dir}' has no checkpoint {ckpt.name}; nothing to load.")
         ctx, algo = self._build()
         state = load_tensors(ckpt)
         algo.load_state_dict(state["algorithm"])
         restore_rng_state(state["rng"], ctx.np_rng, ctx.torch_gen)
         return ctx, algo
+
+
+def keep_fractions(value: Any) -> list[float]:
+    """Validate ``keep_checkpoints``: progress fractions in (0, 1] at which a checkpoint is kept."""
+    if value is None:
+        return []
+    try:
+        fractions = sorted(float(f) for f in value)
+        valid = all(0.0 < f <= 1.0 for f in fractions)
+    except (TypeError, ValueError):
+        valid = False
+    if not valid:
+        raise ConfigError(
+            f"keep_checkpoints={value} is not valid: give a list of fractions of the budget in (0, 1], "
+            "e.g. keep_checkpoints=[0.25,0.5,0.75,1.0], or [] for none."
+        )
+    return fractions
 
 
 def load_run_config(run_dir: Path) -> DictConfig:

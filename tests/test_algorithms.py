@@ -27,3 +27,31 @@ def test_resume_reproduces_uninterrupted_run(example_registry, monkeypatch, tmp_
         return [{k: v for k, v in json.loads(x).items() if k != "wall_time"} for x in lines]
 
     assert records("part") == records("full") and len(records("full")) > 2
+
+
+def test_kept_checkpoints_restore_the_run_at_those_fractions(example_registry, monkeypatch, tmp_path):
+    monkeypatch.setattr(registry_module, "_REGISTRY", example_registry)
+    cfg = compose_run_config(["+space=pendulum_arm", "+algorithm=random_search", "budget=smoke", "progress=false",
+                              "threads=1", "algorithm.total_steps=16000", "algorithm.steps_per_iter=3000",
+                              "checkpoint_every=100", "keep_checkpoints=[0.5,1.0]"], example_registry)
+    run = Run(cfg, tmp_path / "run", example_registry)
+    run.execute()
+    kept = run.kept_checkpoints()
+    assert sorted(kept) == [0.5, 1.0] and kept[0.5].name == "at_0.5.pt"
+    _, half = run.load_finished(kept[0.5])
+    _, end = run.load_finished(kept[1.0])
+    done_half, total = half.progress()
+    assert total == 16000 and 8000 <= done_half < 16000  # the first iteration at or past half the budget
+    assert end.progress()[0] >= 16000 and end.finished and not half.finished
+    records = [json.loads(x) for x in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
+    assert done_half == min(r["progress"] for r in records if r["progress"] >= 8000)
+
+
+@pytest.mark.parametrize("value", ["[0.5,2]", "[0]", "half"])
+def test_invalid_keep_checkpoints_is_a_config_error(example_registry, tmp_path, value):
+    from coopt_core.errors import ConfigError
+
+    cfg = compose_run_config(["+space=pendulum_arm", "budget=smoke", "progress=false", f"keep_checkpoints={value}"],
+                             example_registry)
+    with pytest.raises(ConfigError, match="keep_checkpoints=.*fractions of the budget in \\(0, 1\\]"):
+        Run(cfg, tmp_path / "run", example_registry).execute()

@@ -1,34 +1,79 @@
-"""How well N-LIMB's universal controller does on designs it did not choose (cf. thesis figure 4.6).
+"""How well N-LIMB's universal controller does on designs it did not choose (thesis figure 4.6).
 
-Run: python bench/grammar/generalization.py NLIMB_RUN_DIR RANDOM_SEARCH_RUN_DIR
+Run: python bench/grammar/generalization.py NLIMB_RUN_DIR RANDOM_SEARCH_RUN_DIR [--episodes 5]
 
-Loads the final controller of an N-LIMB (``coopt``) run and evaluates it, deterministically over 5
-episodes, on the top designs of a ``random_search`` run, each of which had its own controller
-trained for it; prints the ratio of the two returns per design.
+The ``random_search`` run sampled designs uniformly (N-LIMB's initial design distribution) and trained
+a controller for each. For every checkpoint the N-LIMB (``coopt``) run kept (``keep_checkpoints``,
+plus its final one), this loads the universal controller as it was then and evaluates it,
+deterministically, on each of those designs; the relative reward is the universal controller's
+total return over the designs divided by their own controllers' total (designs whose own return
+is not positive are left out of both sums, as a ratio to them means nothing). Writes
+``generalization.json`` and ``generalization.png`` into the N-LIMB run directory.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
-import sys
 from pathlib import Path
 
 
-def main(nlimb_dir: str, random_dir: str) -> None:
-    from coopt_core.runner import Run, load_run_config
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("nlimb_dir", type=Path)
+    parser.add_argument("random_dir", type=Path)
+    parser.add_argument("--episodes", type=int, default=5)
+    args = parser.parse_args()
 
-    ctx, algo = Run(load_run_config(Path(nlimb_dir)), Path(nlimb_dir)).load_finished()
-    top = json.loads((Path(random_dir) / "designs" / "top_k.json").read_text())
-    ratios = []
-    for entry in top:
-        design = ctx.space.from_json(entry["design"])
-        universal = algo.trainer.evaluate(design, episodes=5, seed=0)
-        own = float(entry["score"])
-        ratios.append(universal / own if own > 0 else float("nan"))
-        print(f"own controller {own:8.1f}   N-LIMB universal controller {universal:8.1f}   ratio {ratios[-1]:.2f}")
-    good = [r for r in ratios if r == r]
-    print(f"mean ratio over {len(good)} designs with positive own return: {sum(good) / len(good):.2f}")
+    from coopt_core.runner import CHECKPOINT, Run, load_run_config
+
+    baseline_run = Run(load_run_config(args.random_dir), args.random_dir)
+    _, baseline = baseline_run.load_finished()
+    designs = [(d, float(s)) for d, s in baseline.history if float(s) > 0]
+    print(f"{len(designs)} of {len(baseline.history)} baseline designs have a positive own return")
+
+    run = Run(load_run_config(args.nlimb_dir), args.nlimb_dir)
+    checkpoints = sorted(run.kept_checkpoints().items())
+    if not checkpoints or checkpoints[-1][0] < 1.0:
+        checkpoints.append((1.0, args.nlimb_dir / CHECKPOINT))
+    points = []
+    for fraction, path in checkpoints:
+        ctx, algo = run.load_finished(path)
+        done, total = algo.progress()
+        universal = [algo.trainer.evaluate(ctx.space.from_json(d), episodes=args.episodes, seed=0) for d, _ in designs]
+        own = [s for _, s in designs]
+        ratio = sum(universal) / sum(own)
+        points.append({"fraction": fraction, "env_steps": done, "relative_reward": ratio,
+                       "universal_returns": universal, "own_returns": own})
+        print(f"at {done:>9,} steps ({fraction:.0%}): universal {sum(universal) / len(own):8.1f}   "
+              f"own {sum(own) / len(own):8.1f}   relative reward {ratio:.2f}", flush=True)
+    warmup = int(algo.warmup_steps) if hasattr(algo, "warmup_steps") else None
+    out = {"nlimb_run": str(args.nlimb_dir), "random_run": str(args.random_dir), "episodes": args.episodes,
+           "warmup_steps": warmup, "total_steps": total, "points": points}
+    (args.nlimb_dir / "generalization.json").write_text(json.dumps(out, indent=1))
+    plot(points, warmup, args.nlimb_dir / "generalization.png")
+
+
+def plot(points: list[dict], warmup: int | None, path: Path) -> None:
+    """Relative reward against training steps, the distribution's first update dashed."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5, 3.2))
+    ax.plot([p["env_steps"] for p in points], [p["relative_reward"] for p in points], "o-")
+    if warmup:
+        ax.axvline(warmup, ls="--", c="gray", label="design distribution starts updating")
+        ax.legend(loc="best", fontsize=8)
+    ax.axhline(1.0, c="k", lw=0.5)
+    ax.set_xlabel("N-LIMB env steps")
+    ax.set_ylabel("universal / own controllers' return")
+    ax.set_title("Universal controller on uniformly sampled designs")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    print(f"wrote {path}")
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], sys.argv[2])
+    main()

@@ -98,6 +98,7 @@ class PybulletShard(RigidShard):
         self._viewer = None
         self._robot_of_body: dict[int, int] = {}
         self._ground_set: set[int] = set()
+        self._stateful: list[int] = []
         self._shapes_made = 0
 
     # -- world -------------------------------------------------------------------------------
@@ -141,6 +142,7 @@ class PybulletShard(RigidShard):
         self.robots = list(robots)
         self.built = built
         self._robot_of_body = {b.body: i for i, b in enumerate(self.built)}
+        self._stateful = [i for i, b in enumerate(self.built) if b.damped or b.spring_joints]
         self._ground_set = set(self._ground)
 
     # -- episode -----------------------------------------------------------------------------
@@ -214,7 +216,11 @@ class PybulletShard(RigidShard):
 
     def read(self, out: RobotState) -> None:
         c = self.client
-        for i, b in enumerate(self.built):
+        J = out.q.shape[1]
+        # one row per robot in the column order of ``out.checked`` (torso_pos, torso_quat, q, torso_vel,
+        # qd), stored with one numpy call: per-robot numpy assignments cost more than the engine queries
+        rows, link_xy = [], []
+        for b in self.built:
             if b.has_base_link:
                 com_pos, com_orn = p.getBasePositionAndOrientation(b.body, physicsClientId=c)
                 fpos, forn = p.multiplyTransforms(com_pos, com_orn, *b.base_inertial_inv)
@@ -227,21 +233,26 @@ class PybulletShard(RigidShard):
                 ls = p.getLinkState(b.body, b.torso_link, computeLinkVelocity=1, physicsClientId=c)
                 fpos, forn, vel = ls[4], ls[5], ls[6]
                 sx, sy, count = 0.0, 0.0, 0
-            out.torso_pos[i] = (fpos[0], fpos[1] - b.lane_y, fpos[2])
-            out.torso_quat[i] = (forn[3], forn[0], forn[1], forn[2])
-            out.torso_vel[i] = vel
             for st in p.getLinkStates(b.body, b.links, physicsClientId=c):
                 sx += st[4][0]
                 sy += st[4][1]
                 count += 1
-            out.link_xy[i] = (sx / count, sy / count - b.lane_y)
+            link_xy.append((sx / count, sy / count - b.lane_y))
             js = p.getJointStates(b.body, b.joints, physicsClientId=c) if b.joints else ()
-            n = len(js)
-            b.q = np.array([s[0] for s in js])
-            b.qd = np.array([s[1] for s in js])
+            pad = [0.0] * (J - len(js))
+            rows.append([fpos[0], fpos[1] - b.lane_y, fpos[2], forn[3], forn[0], forn[1], forn[2],
+                         *[s[0] for s in js], *pad, *vel, *[s[1] for s in js], *pad])
+        block = np.array(rows, dtype=np.float64).reshape(len(self.built), 10 + 2 * J)
+        if out.checked is not None:
+            out.checked[:] = block
+        else:
+            out.torso_pos[:], out.torso_quat[:], out.q[:] = block[:, 0:3], block[:, 3:7], block[:, 7 : 7 + J]
+            out.torso_vel[:], out.qd[:] = block[:, 7 + J : 10 + J], block[:, 10 + J :]
+        out.link_xy[:] = link_xy
+        for i in self._stateful:  # the joint state the next step's spring and damping torques start from
+            b, n = self.built[i], len(self.built[i].joints)
+            b.q, b.qd = block[i, 7 : 7 + n], block[i, 10 + J : 10 + J + n]
             b.state_fresh = True
-            out.q[i, :n] = b.q
-            out.qd[i, :n] = b.qd
         out.stable[:] = True
         if out.contact.shape[1]:
             # one query for the whole world instead of one per robot

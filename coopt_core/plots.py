@@ -85,3 +85,45 @@ def plot_sampled_returns(run_dir: Path, bins: int = 30) -> Path | None:
     fig.savefig(out, dpi=110)
     plt.close(fig)
     return out
+
+
+def plot_weighted_returns(run_dir: Path, bins: int = 40) -> Path | None:
+    """Returns weighted by the design distribution over training (the thesis's figure 5.5).
+
+    Reads the ``weighted_return_values`` / ``weighted_return_weights`` pairs that a distribution
+    reports from ``update`` (each design's latest return and its probability, binned), and draws
+    them as a histogram per iteration, with the highest return so far (``design_return_max``) as a line.
+    """
+    records = list(read_metrics(run_dir / "metrics.jsonl"))
+    rows = [(rec.get("progress", i), rec["weighted_return_values"], rec["weighted_return_weights"],
+             rec.get("design_return_max", max(rec["weighted_return_values"])))
+            for i, rec in enumerate(records) if rec.get("weighted_return_values")]
+    if len(rows) < 2:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    xs = np.concatenate([np.full(len(v), x, dtype=float) for x, v, _, _ in rows])
+    ys = np.concatenate([np.asarray(v, dtype=float) for _, v, _, _ in rows])
+    ws = np.concatenate([np.asarray(w, dtype=float) for _, _, w, _ in rows])
+    steps = np.array([x for x, _, _, _ in rows], dtype=float)
+    edges = np.concatenate([[steps[0] - 0.5 * (steps[1] - steps[0])], 0.5 * (steps[1:] + steps[:-1]),
+                            [steps[-1] + 0.5 * (steps[-1] - steps[-2])]])
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    ax.hist2d(xs, ys, bins=[edges, np.linspace(ys.min(), ys.max() + 1e-9, bins + 1)], weights=ws,
+              cmap="viridis", cmin=1e-4)
+    ax.plot(steps, np.maximum.accumulate([best for _, _, _, best in rows]), c="tab:blue", lw=1.5,
+            label="highest return so far")
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("return")
+    ax.set_title("Returns weighted by the design distribution")
+    ax.legend(loc="upper left", fontsize=8)
+    fig.tight_layout()
+    out = run_dir / "plots" / "weighted_returns.png"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out

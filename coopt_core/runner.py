@@ -37,7 +37,7 @@ from coopt_core.checkpoint import (
 )
 from coopt_core.errors import ConfigError, CooptError
 from coopt_core.metrics import MetricsWriter, read_metrics
-from coopt_core.plots import plot_metrics, plot_sampled_returns
+from coopt_core.plots import plot_metrics, plot_sampled_returns, plot_weighted_returns
 from coopt_core.progress import ProgressBar
 from coopt_core.registry import Registry, get_registry
 from coopt_core.run_context import RunContext
@@ -217,7 +217,8 @@ class Run:
 
     def report(self, unit: str = "iterations") -> list[Path]:
         """(Re)draw the generic plots from ``metrics.jsonl``."""
-        out = [plot_metrics(self.run_dir, unit), plot_sampled_returns(self.run_dir)]
+        out = [plot_metrics(self.run_dir, unit), plot_sampled_returns(self.run_dir),
+               plot_weighted_returns(self.run_dir)]
         return [p for p in out if p is not None]
 
     def load_finished(self, checkpoint: Path | None = None) -> tuple[RunContext, Algorithm]:

@@ -122,7 +122,24 @@ class GibbsDistribution(DesignDistribution):
             if np.isfinite(r):
                 self.returns[self.space.index(d)] = float(r)
         self._refit()
-        return {"gibbs_beta": float(self.beta), "gibbs_target_entropy": self.target_entropy(int(self.env_steps))}
+        values, weights = self.weighted_returns()
+        return {"gibbs_beta": float(self.beta), "gibbs_target_entropy": self.target_entropy(int(self.env_steps)),
+                "weighted_return_values": values, "weighted_return_weights": weights,
+                "design_return_max": float(self.returns.max())}
+
+    def weighted_returns(self, bins: int = 48) -> tuple[list[float], list[float]]:
+        """The designs' latest returns weighted by their probabilities, binned (thesis figure 5.5).
+
+        Returns:
+            The mean return of each non-empty bin and the bin's total probability (summing to 1).
+        """
+        r, p = self.returns.numpy(), self.probs().numpy()
+        edges = np.linspace(r.min(), r.max() + 1e-12, bins + 1)
+        which = np.clip(np.searchsorted(edges, r, side="right") - 1, 0, bins - 1)
+        mass = np.bincount(which, weights=p, minlength=bins)
+        moment = np.bincount(which, weights=p * r, minlength=bins)
+        keep = mass > 0
+        return (moment[keep] / mass[keep]).tolist(), mass[keep].tolist()
 
     def on_env_steps(self, env_steps: int) -> dict[str, float]:
         """Advance the entropy schedule to ``env_steps`` (called by the ``coopt`` algorithm)."""

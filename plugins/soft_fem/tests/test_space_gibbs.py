@@ -1,5 +1,6 @@
 """The design space (count, symmetry, encoding) and the Gibbs distribution."""
 
+import json
 import math
 
 import numpy as np
@@ -84,3 +85,23 @@ def test_gibbs_schedule_concentrates_on_best():
     assert dist.mode() == s.validate(best)
     samples, _ = dist.sample(50, gen)
     assert sum(d == s.validate(best) for d in samples) >= 45
+
+
+def test_weighted_returns_are_the_distribution_over_returns(tmp_path):
+    from coopt_core.plots import plot_weighted_returns
+
+    s = _space()
+    dist = GibbsDistribution(s, decay_start=0, decay_end=10)
+    designs = list(s.enumerate())[:3]
+    dist.on_env_steps(5)  # entropy target halfway down
+    metrics = dist.update(designs, [1.0, 2.0, 4.0])
+    values, weights = metrics["weighted_return_values"], metrics["weighted_return_weights"]
+    assert sum(weights) == pytest.approx(1.0)
+    p = dist.probs().numpy()
+    # the unevaluated designs keep R = 0 (the lowest bin); the three evaluated ones have their own bins
+    assert values == pytest.approx([0.0, 1.0, 2.0, 4.0])
+    assert weights[1:] == pytest.approx(p[:3].tolist()) and weights[0] == pytest.approx(p[3:].sum())
+    assert metrics["design_return_max"] == 4.0
+    records = [{"progress": 10 * k, **dist.update(designs[:1], [float(k)])} for k in range(3)]
+    (tmp_path / "metrics.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
+    assert plot_weighted_returns(tmp_path).name == "weighted_returns.png"

@@ -8,6 +8,10 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
+from coopt_core.video import write_mp4
+
+__all__ = ["record", "rollout_frames", "write_mp4"]
+
 Policy = Callable[[np.ndarray], np.ndarray]
 
 
@@ -32,23 +36,6 @@ def rollout_frames(env: gym.Env, policy: Policy | None = None, steps: int = 200,
         if terminated or truncated:
             break
     return [np.asarray(f) for f in frames if f is not None]
-
-
-def write_mp4(frames: list[np.ndarray], path: str | Path, fps: int = 30) -> Path:
-    """Encode RGB frames as an H.264 MP4 with imageio-ffmpeg's bundled ffmpeg."""
-    import imageio_ffmpeg
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    h, w = frames[0].shape[:2]
-    # H.264 wants even sizes
-    h2, w2 = h - h % 2, w - w % 2
-    writer = imageio_ffmpeg.write_frames(str(path), (w2, h2), fps=fps, macro_block_size=1, quality=7)
-    writer.send(None)
-    for f in frames:
-        writer.send(np.ascontiguousarray(f[:h2, :w2, :3], dtype=np.uint8))
-    writer.close()
-    return path
 
 
 def record(env: gym.Env, path: str | Path, policy: Policy | None = None, steps: int = 200, every: int = 1,

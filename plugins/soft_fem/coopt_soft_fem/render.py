@@ -8,8 +8,9 @@ import numpy as np
 
 
 def write_frames(frames: list[np.ndarray], times: list[float], parts: list[tuple[int, int]], out: str | Path,
-                 pressures: np.ndarray | None = None, title: str = "") -> list[Path]:
-    """Write PNG frames (top view x-y, side view x-z) and ``gait.png`` with the pressure commands.
+                 pressures: np.ndarray | None = None, title: str = "", video_speed: float = 2.0) -> list[Path]:
+    """Write PNG frames (top view x-y, side view x-z), ``gait.mp4`` of them and ``gait.png`` with the
+    pressure commands.
 
     Args:
         frames: Node positions ``(N, 3)`` per frame.
@@ -18,6 +19,7 @@ def write_frames(frames: list[np.ndarray], times: list[float], parts: list[tuple
         out: Output directory.
         pressures: ``(T, 3)`` commanded pressures per control period, for ``gait.png``.
         title: Figure title.
+        video_speed: Playback speed of ``gait.mp4`` relative to real time (no video: 0).
 
     Returns:
         The written files.
@@ -31,7 +33,7 @@ def write_frames(frames: list[np.ndarray], times: list[float], parts: list[tuple
     out.mkdir(parents=True, exist_ok=True)
     allx = np.vstack(frames)
     lo, hi = allx.min(axis=0) - 10, allx.max(axis=0) + 10
-    written = []
+    written, images = [], []
     for k, (x, t) in enumerate(zip(frames, times)):
         fig, (a1, a2) = plt.subplots(1, 2, figsize=(8, 3.2), gridspec_kw={"width_ratios": [1, 1.4]})
         for i, (s, e) in enumerate(parts):
@@ -45,8 +47,16 @@ def write_frames(frames: list[np.ndarray], times: list[float], parts: list[tuple
         fig.tight_layout()
         path = out / f"frame_{k:03d}.png"
         fig.savefig(path, dpi=90)
+        if video_speed > 0:
+            fig.canvas.draw()
+            images.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
         plt.close(fig)
         written.append(path)
+    if len(images) > 1:
+        from coopt_core.video import write_mp4
+
+        period = (times[-1] - times[0]) / (len(times) - 1)
+        written.append(write_mp4(images, out / "gait.mp4", fps=max(1, round(video_speed / max(period, 1e-9)))))
     if pressures is not None and len(pressures):
         fig, ax = plt.subplots(figsize=(6, 2.5))
         tt = np.arange(len(pressures) + 1)

@@ -200,3 +200,8 @@ def test_render_writes_frames_and_gait(tiny_cache, tmp_path):
     out = trainer.render(BASELINE, str(tmp_path / "best"), seconds=0.6)
     files = sorted(p.name for p in (tmp_path / "best").iterdir())
     assert out and "gait.png" in files and sum(f.startswith("frame_") for f in files) == 4
+    import imageio_ffmpeg
+
+    reader = imageio_ffmpeg.read_frames(str(tmp_path / "best" / "gait.mp4"))
+    meta = next(reader)
+    assert sum(1 for _ in reader) == 4 and meta["fps"] == 10  # 0.2-s frames at twice real time

@@ -12,6 +12,18 @@ PREFERRED = ("return_mean", "return_max", "loss", "rmse", "entropy", "expected_b
 SKIP = {"iteration", "wall_time", "env_steps", "progress"}
 
 
+def _save(fig: Any, run_dir: Path, name: str) -> Path:
+    """Lay out ``fig``, write it to ``plots/name`` in the run directory and close it."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    out = run_dir / "plots" / name
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
 def _numeric_series(records: list[dict[str, Any]]) -> dict[str, list[tuple[float, float]]]:
     series: dict[str, list[tuple[float, float]]] = {}
     for rec in records:
@@ -48,12 +60,7 @@ def plot_metrics(run_dir: Path, unit: str = "iterations", max_panels: int = 6) -
         ax.grid(alpha=0.3)
     for ax in list(axes.flat)[len(keys):]:
         ax.axis("off")
-    fig.tight_layout()
-    out = run_dir / "plots" / "metrics.png"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, run_dir, "metrics.png")
 
 
 def plot_sampled_returns(run_dir: Path, bins: int = 30) -> Path | None:
@@ -79,12 +86,7 @@ def plot_sampled_returns(run_dir: Path, bins: int = 30) -> Path | None:
     ax.set_xlabel("env steps")
     ax.set_ylabel("return of sampled design")
     ax.set_title("Returns of designs sampled over training")
-    fig.tight_layout()
-    out = run_dir / "plots" / "sampled_returns.png"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, run_dir, "sampled_returns.png")
 
 
 def plot_weighted_returns(run_dir: Path, bins: int = 40) -> Path | None:
@@ -121,9 +123,4 @@ def plot_weighted_returns(run_dir: Path, bins: int = 40) -> Path | None:
     ax.set_ylabel("return")
     ax.set_title("Returns weighted by the design distribution")
     ax.legend(loc="upper left", fontsize=8)
-    fig.tight_layout()
-    out = run_dir / "plots" / "weighted_returns.png"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, run_dir, "weighted_returns.png")

@@ -5,7 +5,7 @@ The core defines the interfaces every plugin implements and the loop that joins 
 """
 
 from coopt_core.algorithm import Algorithm, RunResult
-from coopt_core.batch import BatchStep, DesignBatchEnv, EpisodeRecord, SerialDesignBatchEnv
+from coopt_core.batch import BatchStep, DesignBatchEnv, EpisodeRecord, SerialDesignBatchEnv, ShardedDesignBatchEnv
 from coopt_core.controller import Controller
 from coopt_core.design_space import BoxDesignSpace, Design, DesignSpace, FiniteDesignSpace
 from coopt_core.distribution import DesignDistribution, UniformDistribution
@@ -28,6 +28,7 @@ __all__ = [
     "Algorithm", "BatchStep", "BoxDesignSpace", "ConfigError", "Controller", "ControllerTrainer", "CooptError",
     "Design", "DesignBatchEnv", "DesignDistribution", "DesignSpace", "DifferentiableSimulator", "EpisodeRecord",
     "EpisodicSimulator", "FiniteDesignSpace", "IncompatibleComponentsError", "InvalidDesignError", "RunContext",
-    "RunResult", "SerialDesignBatchEnv", "Simulator", "Task", "TrainResult", "UniformDistribution",
+    "RunResult", "SerialDesignBatchEnv", "ShardedDesignBatchEnv", "Simulator", "Task", "TrainResult",
+    "UniformDistribution",
     "UnknownComponentError", "hookimpl",
 ]

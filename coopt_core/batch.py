@@ -9,7 +9,7 @@ and lengths are reported per design, with an ``unstable`` flag where the simulat
 from __future__ import annotations
 
 import abc
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -188,3 +188,104 @@ class SerialDesignBatchEnv(DesignBatchEnv):
     def close(self) -> None:
         for env in self.envs:
             env.close()
+
+
+def split(n: int, parts: int) -> list[slice]:
+    """``parts`` contiguous slices covering ``range(n)`` as evenly as possible (no empty ones)."""
+    parts = max(1, min(parts, n))
+    bounds = np.linspace(0, n, parts + 1).round().astype(int)
+    return [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
+
+
+class _SerialShard:
+    """A worker of :class:`ShardedDesignBatchEnv`: builds and steps its designs' envs serially."""
+
+    def __init__(self, factory: Callable[[], SerialDesignBatchEnv], offset: int) -> None:
+        self.batch = factory()
+        self.offset = offset
+
+    def masks(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.batch.obs_mask, self.batch.act_mask
+
+    def reset(self, seed: int | None) -> np.ndarray:
+        return self.batch.reset(None if seed is None else seed + self.offset)
+
+    def step(self, actions: np.ndarray) -> BatchStep:
+        return self.batch.step(actions)
+
+    def close(self) -> None:
+        self.batch.close()
+
+
+@dataclass
+class _ShardFactory:
+    """Picklable factory of a :class:`_SerialShard` (called inside the worker)."""
+
+    make_batch: Callable[..., SerialDesignBatchEnv]
+    args: tuple
+    offset: int
+
+    def __call__(self) -> _SerialShard:
+        return _SerialShard(lambda: self.make_batch(*self.args), self.offset)
+
+
+class ShardedDesignBatchEnv(DesignBatchEnv):
+    """A :class:`SerialDesignBatchEnv` cut into contiguous shards, each stepped by an executor's worker.
+
+    Stepping and resets give the same numbers as one serial batch over all designs (each env keeps
+    its global index for its reset seed), only the shards run at once, e.g. one process per core.
+
+    Args:
+        make_shard: ``make_shard(start, stop, *args)`` builds the serial batch of designs
+            ``start:stop`` (inside the worker; picklable for process executors).
+        args: Extra arguments of ``make_shard``.
+        designs: All designs, in batch order.
+        features: Their feature vectors.
+        executor: Where the shards run (see :mod:`coopt_core.executor`).
+        shards: Number of shards (at most one per design).
+        seed: Seed of the first reset.
+    """
+
+    def __init__(self, make_shard: Callable[..., SerialDesignBatchEnv], args: tuple, designs: Sequence[Design],
+                 features: Sequence[np.ndarray], executor: Any, shards: int, seed: int | None = None) -> None:
+        self.designs = list(designs)
+        self.features = np.stack([np.asarray(f, dtype=np.float32) for f in features])
+        n = len(self.designs)
+        self.slices = split(n, int(shards))
+        self.executor = executor
+        executor.start([_ShardFactory(make_shard, (s.start, s.stop, *args), s.start) for s in self.slices])
+        masks = executor.call("masks", [()] * len(self.slices))
+        width = max(m[0].shape[1] for m in masks), max(m[1].shape[1] for m in masks)
+        self.obs_mask = np.zeros((n, width[0]), dtype=bool)
+        self.act_mask = np.zeros((n, width[1]), dtype=bool)
+        for s, (om, am) in zip(self.slices, masks):
+            self.obs_mask[s, : om.shape[1]] = om
+            self.act_mask[s, : am.shape[1]] = am
+        self._seed = seed
+        self._closed = False
+
+    def _gather(self, parts: list[np.ndarray]) -> np.ndarray:
+        out = np.zeros((self.num_envs, self.obs_dim), dtype=np.float32)
+        for s, part in zip(self.slices, parts):
+            out[s, : part.shape[1]] = part
+        return out
+
+    def reset(self, seed: int | None = None) -> np.ndarray:
+        seed = self._seed if seed is None else seed
+        return self._gather(self.executor.call("reset", [(seed,)] * len(self.slices)))
+
+    def step(self, actions: np.ndarray) -> BatchStep:
+        actions = np.asarray(actions, dtype=np.float64)
+        steps = self.executor.call("step", [(actions[s],) for s in self.slices])
+        episodes = [EpisodeRecord(s.start + e.index, e.ret, e.length, e.unstable)
+                    for s, st in zip(self.slices, steps) for e in st.episodes]
+        return BatchStep(
+            self._gather([st.obs for st in steps]), np.concatenate([st.reward for st in steps]),
+            np.concatenate([st.terminated for st in steps]), np.concatenate([st.truncated for st in steps]),
+            self._gather([st.final_obs for st in steps]), episodes,
+        )
+
+    def close(self) -> None:
+        if not self._closed:
+            self.executor.close()
+            self._closed = True

@@ -23,7 +23,7 @@ if TYPE_CHECKING:
     import gymnasium as gym
     import torch
 
-    from coopt_core.batch import DesignBatchEnv
+    from coopt_core.batch import DesignBatchEnv, SerialDesignBatchEnv
 
 
 class Simulator(abc.ABC):
@@ -106,14 +106,48 @@ class EpisodicSimulator(Simulator):
     def _make_batch(
         self, space: DesignSpace, designs: list[Design], task: Task, seed: int | None
     ) -> DesignBatchEnv:
+        return self.serial_batch(0, len(designs), space, designs, task, seed)
+
+    def serial_batch(self, start: int, stop: int, space: DesignSpace, designs: list[Design], task: Task,
+                     seed: int | None) -> SerialDesignBatchEnv:
+        """Designs ``start:stop`` of ``designs`` as envs stepped in this process.
+
+        Env ``i`` (a global index) is built with seed ``seed + i``, so shards of a batch hold the
+        same envs as the whole batch.
+        """
         from coopt_core.batch import SerialDesignBatchEnv
 
+        part = designs[start:stop]
         return SerialDesignBatchEnv(
-            [self._make_env(space, d, task, None if seed is None else seed + i) for i, d in enumerate(designs)],
-            designs=designs,
-            features=[space.features(d) for d in designs],
-            seed=seed,
+            [self._make_env(space, d, task, None if seed is None else seed + start + i) for i, d in enumerate(part)],
+            designs=part,
+            features=[space.features(d) for d in part],
+            seed=None if seed is None else seed + start,
         )
+
+    def process_batch(self, space: DesignSpace, designs: list[Design], task: Task, seed: int | None,
+                      workers: int | None) -> DesignBatchEnv:
+        """``designs`` cut into ``workers`` shards, each stepped in its own local process.
+
+        The numbers are those of the serial batch; for simulators whose envs are slow to step
+        (milliseconds), where a process per core pays for its pipe round trip.
+
+        Args:
+            space: The design space.
+            designs: Validated designs.
+            task: The task.
+            seed: Seed of the envs and of the first reset.
+            workers: Processes (None: the cores free now); 1 (or a single design) steps in this process.
+        """
+        from coopt_core.batch import ShardedDesignBatchEnv
+        from coopt_core.executor import ProcessExecutor
+        from coopt_core.threads import free_cores
+
+        n = min(len(designs), free_cores() if workers is None else int(workers))
+        if n <= 1:
+            return self.serial_batch(0, len(designs), space, designs, task, seed)
+        return ShardedDesignBatchEnv(self.serial_batch, (space, designs, task, seed), designs,
+                                     [space.features(d) for d in designs], ProcessExecutor(), n, seed)
 
 
 class DifferentiableSimulator(Simulator):

@@ -65,3 +65,32 @@ def test_unstable_state_ends_episode_flagged():
         assert np.all(np.isfinite(res.obs)) and np.all(np.isfinite(res.final_obs))
     assert len(eps) == 1 and eps[0].unstable and eps[0].length == 3
     assert res.terminated[0] and not res.truncated[0]
+
+
+def test_process_batch_steps_the_same_numbers_as_the_serial_batch(example_registry):
+    from coopt_pendulum_example.plugin import SwingUp
+    from coopt_pendulum_example.simulator import PendulumSimulator
+    from coopt_pendulum_example.space import PendulumArmSpace
+
+    from coopt_core import ShardedDesignBatchEnv
+
+    space, sim, task = PendulumArmSpace(), PendulumSimulator(), SwingUp(horizon=7)
+    space.name, sim.name, task.name = "pendulum_arm", "pendulum", "swing_up"
+    designs = space.sample(5, np.random.default_rng(0))
+    serial = sim.make_batch(space, designs, task, seed=3)
+    sharded = sim.process_batch(space, list(designs), task, seed=3, workers=2)
+    assert isinstance(sharded, ShardedDesignBatchEnv) and [s.stop for s in sharded.slices] == [2, 5]
+    try:
+        assert np.array_equal(serial.obs_mask, sharded.obs_mask) and np.array_equal(serial.features, sharded.features)
+        assert np.array_equal(serial.reset(), sharded.reset())
+        actions = np.random.default_rng(1).uniform(-1, 1, (20, 5, 1))
+        for a in actions:  # crosses two auto-resets
+            x, y = serial.step(a), sharded.step(a)
+            for field in ("obs", "reward", "terminated", "truncated", "final_obs"):
+                assert np.array_equal(getattr(x, field), getattr(y, field)), field
+            assert x.episodes == y.episodes
+        assert np.array_equal(serial.reset(seed=11), sharded.reset(seed=11))
+    finally:
+        sharded.close()
+    single = sim.process_batch(space, list(designs[:1]), task, seed=3, workers=2)
+    assert not isinstance(single, ShardedDesignBatchEnv)  # one design: no process

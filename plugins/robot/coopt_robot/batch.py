@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from coopt_core.batch import BatchStep, DesignBatchEnv, EpisodeRecord
+from coopt_core.batch import BatchStep, DesignBatchEnv, EpisodeRecord, split
 from coopt_robot.description import RobotDescription
 from coopt_robot.executor import Executor
 from coopt_robot.locomotion import LocomotionRunner, LocomotionTask, RigidShard
@@ -84,13 +84,6 @@ class _WorkerFactory:
 
     def __call__(self) -> ShardWorker:
         return ShardWorker(self.shard_factory, self.robots, self.task, self.features, self.seed)
-
-
-def split(n: int, parts: int) -> list[slice]:
-    """``parts`` contiguous slices covering ``range(n)`` as evenly as possible (no empty ones)."""
-    parts = max(1, min(parts, n))
-    bounds = np.linspace(0, n, parts + 1).round().astype(int)
-    return [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
 
 
 class RigidBatchEnv(DesignBatchEnv):

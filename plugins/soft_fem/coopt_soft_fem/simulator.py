@@ -39,6 +39,8 @@ class SoftFemSimulator(EpisodicSimulator):
         pressure_map: ``{"real": [a, b], "sim": [c, d]}``, the affine real -> simulated map.
         tangent_every: Reduced model's tangent refresh interval (steps).
         leg: Leg geometry overrides (see :class:`~coopt_soft_fem.fem.mesh.LegGeometry`).
+        workers: Processes stepping a batch of designs (None: the cores free when the batch starts;
+            1: in this process). The numbers do not depend on it.
     """
 
     accepts: ClassVar[tuple[str, ...]] = ("soft_crawler",)
@@ -47,7 +49,8 @@ class SoftFemSimulator(EpisodicSimulator):
     def __init__(self, mode: str = "reduced", mode_tol: float = 0.0032, hyper_tol: float = 0.001,
                  dt: float = 0.01, rayleigh_mass: float = 0.1, rayleigh_stiffness: float = 0.1,
                  friction: float = 1.2, p_max: float = 90.0, rate: float = 150.0, control_period: float = 1.0,
-                 pressure_map: dict | None = None, tangent_every: int = 1, leg: dict | None = None) -> None:
+                 pressure_map: dict | None = None, tangent_every: int = 1, leg: dict | None = None,
+                 workers: int | None = 1) -> None:
         if mode not in MODES:
             raise ConfigError(f"sim.mode '{mode}' is not a soft_fem mode.{did_you_mean(mode, MODES)} "
                               f"Valid options: {', '.join(repr(m) for m in MODES)}.")
@@ -69,6 +72,9 @@ class SoftFemSimulator(EpisodicSimulator):
         self.params = SimParams(dt=dt, rayleigh_mass=rayleigh_mass, rayleigh_stiffness=rayleigh_stiffness,
                                 contact=ContactParams(friction=friction), tangent_every=int(tangent_every))
         self.p_max, self.rate, self.control_period = float(p_max), float(rate), float(control_period)
+        if workers is not None and int(workers) < 1:
+            raise ConfigError(f"sim.workers must be >= 1 or null (the free cores); got {workers!r}.")
+        self.workers = None if workers is None else int(workers)
         self._reductions = None
 
     def reductions(self):
@@ -94,6 +100,11 @@ class SoftFemSimulator(EpisodicSimulator):
                          float(task.params.get("episode_seconds", 20.0)), self.control_period, self.p_max,
                          self.rate, self.pressure_map)
         return env
+
+    def _make_batch(self, space: DesignSpace, designs: list[Design], task: Task, seed: int | None):
+        if self.mode == "reduced":
+            self.reductions()  # loaded once here, so that forked workers share it
+        return self.process_batch(space, designs, task, seed, self.workers)
 
     def with_params(self, **changes: Any) -> SoftFemSimulator:
         """A copy with some :class:`SimParams` fields changed (used by tests and benchmarks)."""

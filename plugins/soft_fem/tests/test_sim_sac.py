@@ -90,7 +90,23 @@ def test_full_and_reduced_behind_same_interface(tiny_cache):
         assert trunc and np.isfinite(r)
 
 
+def test_batch_in_two_processes_equals_the_serial_batch(tiny_cache):
+    designs = [BASELINE, (1, 2, 0, 3, 0, 1, 0, 0), (0, 1, 1, 0, 2, 0, 3, 0)]
+    batches = [_sim(control_period=0.2, workers=w).make_batch(_space(), designs, _task(0.6), seed=0) for w in (1, 2)]
+    assert type(batches[1]).__name__ == "ShardedDesignBatchEnv"
+    try:
+        assert np.array_equal(batches[0].reset(), batches[1].reset())
+        for a in np.random.default_rng(0).uniform(-1, 1, (4, 3, 3)):  # crosses an episode end
+            x, y = (b.step(a) for b in batches)
+            assert np.array_equal(x.obs, y.obs) and np.array_equal(x.reward, y.reward)
+            assert x.episodes == y.episodes
+    finally:
+        batches[1].close()
+
+
 def test_bad_parameters_raise():
+    with pytest.raises(ConfigError, match="sim.workers must be >= 1"):
+        SoftFemSimulator(workers=0)
     with pytest.raises(ConfigError, match="Did you mean 'reduced'"):
         SoftFemSimulator(mode="reduce")
     with pytest.raises(ConfigError, match="unknown field"):

@@ -13,3 +13,5 @@ control_period: 1.0
 pressure_map: {real: [10.0, 90.0], sim: [29.5, 343.5]}
 tangent_every: 1
 leg: {}
+# Processes stepping a batch of designs (null: the free cores; one 20-s 6-leg episode costs ~3.5 s of CPU).
+workers: "${by_budget:{smoke: 1, default: null, paper: null}}"

@@ -1,0 +1,190 @@
+"""Where batched simulation runs: a small executor interface and its local implementations.
+
+An executor hosts one *worker* object per shard of a batch and calls the same method on all of them
+at once. Algorithms never see it: batches use it (:class:`~coopt_core.batch.ShardedDesignBatchEnv`
+for any simulator's gymnasium envs, ``coopt_robot``'s rigid batch for the rigid engines). A Ray backend
+implements the same three methods with actors (``start`` creates them, ``call`` is a ``ray.get``
+over ``actor.method.remote(*args)``) without touching algorithms.
+"""
+
+from __future__ import annotations
+
+import abc
+import multiprocessing as mp
+import os
+import traceback
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from coopt_core.errors import ConfigError, UnstableSimulationError
+from coopt_core.threads import free_cores
+
+__all__ = ["Executor", "InlineExecutor", "ProcessExecutor", "free_cores"]
+
+
+class Executor(abc.ABC):
+    """Hosts workers and broadcasts method calls to them."""
+
+    @abc.abstractmethod
+    def start(self, factories: Sequence[Callable[[], Any]]) -> None:
+        """Create one worker per factory (factories must be picklable for remote executors)."""
+
+    @abc.abstractmethod
+    def call(self, method: str, args: Sequence[tuple]) -> list[Any]:
+        """Call ``worker.method(*args[i])`` on every worker ``i`` concurrently; return the results in order."""
+
+    @abc.abstractmethod
+    def call_one(self, index: int, method: str, args: tuple) -> Any:
+        """Call ``method(*args)`` on worker ``index`` only."""
+
+    @abc.abstractmethod
+    def close(self) -> None:
+        """Stop the workers."""
+
+    @property
+    @abc.abstractmethod
+    def num_workers(self) -> int:
+        """Number of workers."""
+
+
+class InlineExecutor(Executor):
+    """Runs the workers in this process, one after the other (no parallelism, no IPC)."""
+
+    def __init__(self) -> None:
+        self.workers: list[Any] = []
+
+    def start(self, factories: Sequence[Callable[[], Any]]) -> None:
+        self.workers = [f() for f in factories]
+
+    def call(self, method: str, args: Sequence[tuple]) -> list[Any]:
+        return [getattr(w, method)(*a) for w, a in zip(self.workers, args)]
+
+    def call_one(self, index: int, method: str, args: tuple) -> Any:
+        return getattr(self.workers[index], method)(*args)
+
+    def close(self) -> None:
+        for w in self.workers:
+            close = getattr(w, "close", None)
+            if close is not None:
+                close()
+        self.workers = []
+
+    @property
+    def num_workers(self) -> int:
+        return len(self.workers)
+
+
+def _serve(conn: Any, factory: Callable[[], Any]) -> None:
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    try:
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(1)
+    except ImportError:  # pragma: no cover
+        pass
+    try:
+        worker = factory()
+        conn.send(("ok", None))
+    except BaseException as exc:  # noqa: BLE001 - reported to the parent
+        conn.send(("error", f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}"))
+        return
+    while True:
+        try:
+            msg = conn.recv()
+        except (EOFError, KeyboardInterrupt):
+            break
+        if msg is None:
+            break
+        method, args = msg
+        try:
+            conn.send(("ok", getattr(worker, method)(*args)))
+        except BaseException as exc:  # noqa: BLE001
+            conn.send(("error", f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}"))
+    close = getattr(worker, "close", None)
+    if close is not None:
+        close()
+
+
+class ProcessExecutor(Executor):
+    """One local worker process per shard, talking over pipes.
+
+    Args:
+        start_method: ``multiprocessing`` start method; ``"fork"`` starts fastest on Linux,
+            ``"spawn"``/``"forkserver"`` are safe with threaded parents.
+    """
+
+    def __init__(self, start_method: str | None = None) -> None:
+        methods = mp.get_all_start_methods()
+        if start_method is None:
+            start_method = "fork" if "fork" in methods else "spawn"
+        if start_method not in methods:
+            from coopt_core.errors import did_you_mean
+
+            raise ConfigError(
+                f"Unknown start method '{start_method}'.{did_you_mean(start_method, methods)} Options: {methods}."
+            )
+        self.ctx: Any = mp.get_context(start_method)  # a start-method context (typeshed lacks Process on it)
+        self.conns: list[Any] = []
+        self.procs: list[Any] = []
+
+    def start(self, factories: Sequence[Callable[[], Any]]) -> None:
+        for f in factories:
+            parent, child = self.ctx.Pipe()
+            proc = self.ctx.Process(target=_serve, args=(child, f), daemon=True)
+            proc.start()
+            child.close()
+            self.conns.append(parent)
+            self.procs.append(proc)
+        for c in self.conns:
+            self._result(c.recv())
+
+    @staticmethod
+    def _result(reply: tuple[str, Any]) -> Any:
+        status, value = reply
+        if status != "ok":
+            raise UnstableSimulationError(f"A simulation worker failed: {value}")
+        return value
+
+    def call(self, method: str, args: Sequence[tuple]) -> list[Any]:
+        for c, a in zip(self.conns, args):
+            c.send((method, a))
+        return [self._result(c.recv()) for c in self.conns]
+
+    def call_one(self, index: int, method: str, args: tuple) -> Any:
+        self.conns[index].send((method, args))
+        return self._result(self.conns[index].recv())
+
+    def close(self) -> None:
+        for c in self.conns:
+            try:
+                c.send(None)
+            except (OSError, BrokenPipeError):
+                pass
+        for proc in self.procs:
+            proc.join(timeout=5)
+            if proc.is_alive():
+                proc.terminate()
+        for c in self.conns:
+            c.close()
+        self.conns, self.procs = [], []
+
+    @property
+    def num_workers(self) -> int:
+        return len(self.procs)
+
+    def __del__(self) -> None:  # pragma: no cover - best effort
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001
+            pass
+
+
+def make_executor(kind: str) -> Executor:
+    """``"process"`` or ``"inline"``."""
+    if kind == "process":
+        return ProcessExecutor()
+    if kind == "inline":
+        return InlineExecutor()
+    from coopt_core.errors import unknown_name
+
+    raise unknown_name("executor", kind, ["process", "inline"])

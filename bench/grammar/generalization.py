@@ -9,6 +9,10 @@ deterministically, on each of those designs; the relative reward is the universa
 total return over the designs divided by their own controllers' total (designs whose own return
 is not positive are left out of both sums, as a ratio to them means nothing). Writes
 ``generalization.json`` and ``generalization.png`` into the N-LIMB run directory.
+
+The random-search run may still be running: its finished designs are read from its last checkpoint,
+and evaluations already in ``generalization.json`` are reused, so a second call after the
+baseline has finished only evaluates the designs it added.
 """
 
 from __future__ import annotations
@@ -32,6 +36,12 @@ def main() -> None:
     designs = [(d, float(s)) for d, s in baseline.history if float(s) > 0]
     print(f"{len(designs)} of {len(baseline.history)} baseline designs have a positive own return")
 
+    out_path = args.nlimb_dir / "generalization.json"
+    done_before: dict[tuple[float, str], float] = {}
+    if out_path.exists():
+        for point in json.loads(out_path.read_text())["points"]:
+            for d, u in zip(point["designs"], point["universal_returns"]):
+                done_before[(point["fraction"], json.dumps(d, sort_keys=True))] = u
     run = Run(load_run_config(args.nlimb_dir), args.nlimb_dir)
     checkpoints = sorted(run.kept_checkpoints().items())
     if not checkpoints or checkpoints[-1][0] < 1.0:
@@ -40,17 +50,22 @@ def main() -> None:
     for fraction, path in checkpoints:
         ctx, algo = run.load_finished(path)
         done, total = algo.progress()
-        universal = [algo.trainer.evaluate(ctx.space.from_json(d), episodes=args.episodes, seed=0) for d, _ in designs]
+        universal = []
+        for d, _ in designs:
+            key = (fraction, json.dumps(d, sort_keys=True))
+            if key not in done_before:
+                done_before[key] = algo.trainer.evaluate(ctx.space.from_json(d), episodes=args.episodes, seed=0)
+            universal.append(done_before[key])
         own = [s for _, s in designs]
         ratio = sum(universal) / sum(own)
         points.append({"fraction": fraction, "env_steps": done, "relative_reward": ratio,
-                       "universal_returns": universal, "own_returns": own})
+                       "designs": [d for d, _ in designs], "universal_returns": universal, "own_returns": own})
         print(f"at {done:>9,} steps ({fraction:.0%}): universal {sum(universal) / len(own):8.1f}   "
               f"own {sum(own) / len(own):8.1f}   relative reward {ratio:.2f}", flush=True)
     warmup = int(algo.warmup_steps) if hasattr(algo, "warmup_steps") else None
     out = {"nlimb_run": str(args.nlimb_dir), "random_run": str(args.random_dir), "episodes": args.episodes,
            "warmup_steps": warmup, "total_steps": total, "points": points}
-    (args.nlimb_dir / "generalization.json").write_text(json.dumps(out, indent=1))
+    out_path.write_text(json.dumps(out, indent=1))
     plot(points, warmup, args.nlimb_dir / "generalization.png")
 
 

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, ClassVar
 
 from coopt_core.design_space import Design
+from coopt_core.errors import ConfigError
 
 if TYPE_CHECKING:
     from coopt_core.run_context import RunContext
@@ -79,8 +80,36 @@ class Algorithm(abc.ABC):
     def result(self, ctx: RunContext) -> RunResult:
         """The run's final design and score."""
 
-    def evaluate(self, ctx: RunContext) -> dict[str, Any]:
-        """Re-evaluate the final design and controller (``coopt eval``); defaults to :meth:`result`."""
+    def evaluate(self, ctx: RunContext, episodes: int | None = None, seed: int | None = None) -> dict[str, Any]:
+        """Re-evaluate the final design and controller (``coopt eval``).
+
+        Args:
+            ctx: The finished run's context.
+            episodes: Episodes to average over; None: the algorithm's own ``eval_episodes``.
+            seed: Seed of the evaluation episodes; None: the run's seed, which repeats the run's own
+                final evaluation. A fresh seed measures the final pair without the selection bias
+                of a best-of-N score.
+
+        Returns:
+            JSON-compatible results, at least ``best_score`` and ``score_name``.
+
+        Raises:
+            ConfigError: ``episodes`` below 1, ``seed`` negative, or either given to an algorithm
+                that does not evaluate in episodes.
+        """
+        if episodes is not None and int(episodes) < 1:
+            raise ConfigError(f"Evaluation episodes must be >= 1; got {episodes}.")
+        if seed is not None and int(seed) < 0:
+            raise ConfigError(f"An evaluation seed must be >= 0; got {seed}.")
+        return self._evaluate(ctx, None if episodes is None else int(episodes), None if seed is None else int(seed))
+
+    def _evaluate(self, ctx: RunContext, episodes: int | None, seed: int | None) -> dict[str, Any]:
+        """:meth:`evaluate` after validation; by default the score of :meth:`result`."""
+        if episodes is not None or seed is not None:
+            raise ConfigError(
+                f"Algorithm '{self.name}' does not evaluate in episodes, so evaluation episodes and seeds "
+                "do not apply to it; run 'coopt eval RUN_DIR' without --episodes and --seed."
+            )
         res = self.result(ctx)
         return {"best_score": res.best_score, "score_name": res.score_name}
 

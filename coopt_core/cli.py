@@ -331,9 +331,13 @@ def cmd_info(args: list[str]) -> int:
     return 0
 
 
-def _run_dir_arg(prog: str, args: list[str], help_text: str) -> argparse.Namespace:
+def _run_dir_arg(
+    prog: str, args: list[str], help_text: str, configure: Callable[[argparse.ArgumentParser], None] | None = None
+) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog=prog, description=help_text)
     parser.add_argument("run_dir", type=Path, help="a run directory (holds config.yaml)")
+    if configure is not None:
+        configure(parser)
     ns = parser.parse_args(args)
     if not ns.run_dir.is_dir():
         raise CooptError(f"Run directory '{ns.run_dir}' does not exist.")
@@ -357,13 +361,22 @@ def cmd_eval(args: list[str]) -> int:
     from coopt_core.checkpoint import write_json
     from coopt_core.runner import Run, load_run_config
 
-    ns = _run_dir_arg("coopt eval", args, "Re-evaluate a run's final design and controller.")
+    def options(parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("--episodes", type=int, default=None,
+                            help="episodes to average over (default: the algorithm's eval_episodes)")
+        parser.add_argument("--seed", type=int, default=None,
+                            help="seed of the evaluation episodes (default: the run's seed, which repeats "
+                                 "its final evaluation; a fresh one removes the selection bias of best-of-N)")
+
+    ns = _run_dir_arg("coopt eval", args, "Re-evaluate a run's final design and controller.", options)
     ctx, algo = Run(load_run_config(ns.run_dir), ns.run_dir).load_finished()
-    out = algo.evaluate(ctx)
-    write_json(ns.run_dir / "eval.json", out)
+    out = algo.evaluate(ctx, episodes=ns.episodes, seed=ns.seed)
+    name = "eval" + ("" if ns.seed is None else f"_seed{ns.seed}") + (
+        "" if ns.episodes is None else f"_episodes{ns.episodes}")
+    write_json(ns.run_dir / f"{name}.json", out)
     for key, value in out.items():
         print(f"{key}: {value}")
-    print(f"written: {ns.run_dir / 'eval.json'}")
+    print(f"written: {ns.run_dir / f'{name}.json'}")
     return 0
 
 
@@ -422,7 +435,7 @@ commands:
   list                        registered design spaces, simulators, tasks, algorithms, ...
   info TYPE NAME              one component: plugin, config, and a space's size and default design
   resume RUN_DIR              continue a killed run from its last checkpoint
-  eval RUN_DIR                re-evaluate a run's final design and controller
+  eval RUN_DIR [--seed S]     re-evaluate a run's final design and controller
   report RUN_DIR              redraw a run's plots
   compare DIR...              aggregate runs or sweeps into a table and a plot
 

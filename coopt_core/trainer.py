@@ -86,6 +86,18 @@ class ControllerTrainer(abc.ABC):
     def load_state_dict(self, state: dict[str, Any]) -> None:
         """Inverse of :meth:`state_dict`."""
 
+    def controller_state(self) -> dict[str, Any]:
+        """What :meth:`evaluate` and :meth:`render` need of the trained controller.
+
+        Design searches keep it for their best design. Defaults to :meth:`state_dict`; trainers with
+        large training-only state (a replay buffer) return less.
+        """
+        return self.state_dict()
+
+    def load_controller_state(self, state: dict[str, Any]) -> None:
+        """Inverse of :meth:`controller_state`."""
+        self.load_state_dict(state)
+
     def render(self, design: Design, path: str, seconds: float = 5.0) -> str | None:
         """Write a video or frames of the controller on ``design``; None where the simulator cannot render."""
         return None

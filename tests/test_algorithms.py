@@ -55,3 +55,44 @@ def test_invalid_keep_checkpoints_is_a_config_error(example_registry, tmp_path, 
                              example_registry)
     with pytest.raises(ConfigError, match="keep_checkpoints=.*fractions of the budget in \\(0, 1\\]"):
         Run(cfg, tmp_path / "run", example_registry).execute()
+
+
+def test_design_search_keeps_its_best_designs_own_controller(example_registry, monkeypatch, tmp_path):
+    from coopt_core.errors import ConfigError
+
+    monkeypatch.setattr(registry_module, "_REGISTRY", example_registry)
+    cfg = compose_run_config(["+space=pendulum_arm", "+algorithm=random_search", "budget=smoke", "progress=false",
+                              "threads=1", "algorithm.total_steps=16000", "algorithm.num_designs=4",
+                              "algorithm.steps_per_iter=4000"], example_registry)
+    run = Run(cfg, tmp_path / "run", example_registry)
+    result = run.execute()
+    ctx, algo = run.load_finished()
+    scores = [s for _, s in algo.history]
+    assert scores.index(max(scores)) < len(scores) - 1  # so the last controller is not the best one's
+    last_controller = algo.trainer.evaluate(result.best_design, algo.eval_episodes, seed=ctx.seed)
+    again = algo.evaluate(ctx)  # the run's seed: repeats the evaluation that scored the best design
+    assert again["best_score"] == result.best_score != last_controller
+    assert again["best_design"] == ctx.space.to_json(result.best_design)
+    fresh = algo.evaluate(ctx, episodes=2, seed=1234)
+    assert (fresh["episodes"], fresh["seed"]) == (2, 1234) and fresh["best_score"] != again["best_score"]
+    with pytest.raises(ConfigError, match="episodes must be >= 1; got 0"):
+        algo.evaluate(ctx, episodes=0)
+
+
+def test_an_algorithm_without_episodes_refuses_an_evaluation_seed():
+    from coopt_core.algorithm import Algorithm, RunResult
+    from coopt_core.errors import ConfigError
+
+    class OneShot(Algorithm):
+        name = "one_shot"
+
+        def setup(self, ctx): ...
+        def step(self, ctx): return {}
+        def progress(self): return 1, 1
+        def state_dict(self): return {}
+        def load_state_dict(self, state): ...
+        def result(self, ctx): return RunResult(best_design=None, best_score=1.5, score_name="-rmse")
+
+    assert OneShot().evaluate(None) == {"best_score": 1.5, "score_name": "-rmse"}
+    with pytest.raises(ConfigError, match="'one_shot' does not evaluate in episodes"):
+        OneShot().evaluate(None, seed=3)

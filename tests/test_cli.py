@@ -114,6 +114,11 @@ def test_sweep_then_compare_then_eval_and_report(cli):
     ev = cli("eval", str(runs[0]))
     assert ev.returncode == 0, ev.stderr
     assert json.loads((runs[0] / "eval.json").read_text())["score_name"] == "return"
+    ev = cli("eval", str(runs[0]), "--seed", "7", "--episodes", "2")
+    assert ev.returncode == 0, ev.stderr
+    fresh = json.loads((runs[0] / "eval_seed7_episodes2.json").read_text())
+    assert (fresh["seed"], fresh["episodes"]) == (7, 2) and (runs[0] / "eval.json").exists()
+    assert_user_error(cli("eval", str(runs[0]), "--episodes", "0"), "episodes must be >= 1; got 0")
     (runs[0] / "plots" / "metrics.png").unlink()
     rep = cli("report", str(runs[0]))
     assert rep.returncode == 0, rep.stderr

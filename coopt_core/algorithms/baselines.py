@@ -8,6 +8,7 @@ import numpy as np
 
 from coopt_core.algorithm import Algorithm, RunResult
 from coopt_core.algorithms.design_search import SequentialDesignSearch
+from coopt_core.algorithms.evaluation import evaluate_final_design
 from coopt_core.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -83,6 +84,12 @@ class FixedDesign(Algorithm):
     def result(self, ctx: RunContext) -> RunResult:
         score = self.trainer.evaluate(self.design, self.eval_episodes, seed=ctx.seed)
         return RunResult(best_design=self.design, best_score=score, top_designs=[(self.design, score)])
+
+    def _evaluate(self, ctx: RunContext, episodes: int | None, seed: int | None) -> dict[str, Any]:
+        return evaluate_final_design(self.trainer, ctx, self.design, episodes, seed, self.eval_episodes)
+
+    def write_artifacts(self, ctx: RunContext, result: RunResult) -> None:
+        self.trainer.render(self.design, str(ctx.run_dir / "designs" / "best"))
 
 
 class RandomSearch(SequentialDesignSearch):

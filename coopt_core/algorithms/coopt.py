@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from coopt_core.algorithm import Algorithm, RunResult
+from coopt_core.algorithms.evaluation import evaluate_final_design
 from coopt_core.algorithms.leaderboard import Leaderboard
 from coopt_core.errors import ConfigError
 
@@ -138,6 +139,9 @@ class CoOptimization(Algorithm):
             top_designs=self.leaderboard.top(),
             extra={"distribution_entropy": self.distribution.entropy()},
         )
+
+    def _evaluate(self, ctx: RunContext, episodes: int | None, seed: int | None) -> dict[str, Any]:
+        return evaluate_final_design(self.trainer, ctx, self.distribution.mode(), episodes, seed, self.eval_episodes)
 
     def write_artifacts(self, ctx: RunContext, result: RunResult) -> None:
         self.trainer.render(result.best_design, str(ctx.run_dir / "designs" / "best"))

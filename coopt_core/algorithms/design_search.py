@@ -4,7 +4,9 @@
 CMA-ES and Bayesian optimization in plugins): the budget ``total_steps`` is split evenly over
 ``num_designs`` proposals; each proposal trains a fresh controller (``trainer.reset_controller()``)
 on ``envs`` copies of the design for its share, is scored by ``trainer.evaluate`` and told to the
-optimizer. Subclasses implement the ask/tell optimizer.
+optimizer. Subclasses implement the ask/tell optimizer. The trainer state of the best design so far
+is kept (and checkpointed), so that the final pair is the best design *with its own controller*:
+``coopt eval`` re-evaluates it on fresh episodes and the run renders it.
 
 Resuming: an optimizer's own state is never pickled; it is rebuilt by ``_start`` and the recorded
 (design, score) history is replayed through ask/tell, which reproduces it exactly for optimizers
@@ -14,12 +16,14 @@ that are deterministic given their seed and history.
 from __future__ import annotations
 
 import abc
+import copy
 import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from coopt_core.algorithm import Algorithm, RunResult
+from coopt_core.algorithms.evaluation import evaluate_final_design
 from coopt_core.algorithms.leaderboard import Leaderboard
 from coopt_core.errors import ConfigError
 
@@ -65,6 +69,7 @@ class SequentialDesignSearch(Algorithm):
         self.design_steps = 0
         self.history: list[tuple[Any, float]] = []
         self.current: Design | None = None
+        self.best_trainer_state: dict[str, Any] | None = None
 
     @property
     def steps_per_design(self) -> int:
@@ -115,7 +120,10 @@ class SequentialDesignSearch(Algorithm):
             told = self._finite_score(score)
             self._tell(design, told)
             self.history.append((ctx.space.to_json(design), told))
+            best_before = self.leaderboard.best_score
             self.leaderboard.add(design, score)
+            if math.isfinite(score) and (best_before is None or score > best_before):
+                self.best_trainer_state = copy.deepcopy(self.trainer.controller_state())
             out["design_score"] = score
             self.design_steps = 0
             if len(self.history) < self.num_designs:
@@ -140,6 +148,7 @@ class SequentialDesignSearch(Algorithm):
             "current": None if self.current is None else space.to_json(self.current),
             "leaderboard": self.leaderboard.state_dict(),
             "trainer": self.trainer.state_dict(),
+            "best_trainer": self.best_trainer_state,
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
@@ -156,6 +165,7 @@ class SequentialDesignSearch(Algorithm):
         self.current = None if state["current"] is None else space.from_json(state["current"])
         self.leaderboard.load_state_dict(state["leaderboard"])
         self.trainer.load_state_dict(state["trainer"])
+        self.best_trainer_state = state.get("best_trainer")  # absent in checkpoints before 2026-12-16
 
     def result(self, ctx: RunContext) -> RunResult:
         top = self.leaderboard.top()
@@ -163,3 +173,21 @@ class SequentialDesignSearch(Algorithm):
             raise ConfigError(f"'{self.name}' finished without scoring a design; raise algorithm.total_steps.")
         return RunResult(best_design=top[0][0], best_score=top[0][1], top_designs=top,
                          extra={"design_scores": [s for _, s in self.history]})
+
+    def _with_best_controller(self) -> Design:
+        """Load the best design's own controller into the trainer; return that design."""
+        if self.best_trainer_state is None:
+            raise ConfigError(
+                f"This '{self.name}' run kept no controller of its best design (its checkpoint predates "
+                "2026-12-16 or no design scored); its best score is in summary.json."
+            )
+        self.trainer.load_controller_state(copy.deepcopy(self.best_trainer_state))
+        return self.leaderboard.top()[0][0]
+
+    def _evaluate(self, ctx: RunContext, episodes: int | None, seed: int | None) -> dict[str, Any]:
+        design = self._with_best_controller()
+        return evaluate_final_design(self.trainer, ctx, design, episodes, seed, self.eval_episodes)
+
+    def write_artifacts(self, ctx: RunContext, result: RunResult) -> None:
+        if self.best_trainer_state is not None:
+            self.trainer.render(self._with_best_controller(), str(ctx.run_dir / "designs" / "best"))

@@ -253,7 +253,9 @@ class EndToEnd(Algorithm):
                                         self.knn_features)
         return evals
 
-    def evaluate(self, ctx: RunContext) -> dict[str, Any]:
+    def _evaluate(self, ctx: RunContext, episodes: int | None, seed: int | None) -> dict[str, Any]:
+        if episodes is not None or seed is not None:
+            return super()._evaluate(ctx, episodes, seed)  # the test set is fixed: refuses them
         self._evaluations = self._evaluate_all(ctx)
         net = self._evaluations["network"].metrics
         out: dict[str, Any] = {"best_score": -net["rmse"], "score_name": "-rmse", "network": net}

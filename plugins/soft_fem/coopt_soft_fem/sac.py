@@ -297,6 +297,12 @@ class SACTrainer(ControllerTrainer):
                 "q_opt": self.q_opt.state_dict(), "a_opt": self.a_opt.state_dict(), "replay": self.replay.state(),
                 "total_steps": self.total_steps, "updates": self.updates}
 
+    def controller_state(self) -> dict[str, Any]:
+        return {"policy": self.controller.state_dict()}  # not the replay buffer
+
+    def load_controller_state(self, state: dict[str, Any]) -> None:
+        self.controller.load_state_dict(state["policy"])
+
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.controller.load_state_dict(state["policy"])
         for k in ("q1", "q2", "q1_t", "q2_t"):

@@ -24,6 +24,9 @@ class NlimbLocomotionTask(LocomotionTask):
         height_scan: Append the terrain heights at the spec's 14 x 10 grid around the torso to the
             observation (N-LIMB's policy fuses them after self-attention). None: on for the Gaps and
             Walls height fields, off on flat terrains, where they carry no information.
+        resample_terrain: New gaps or walls for every batch (at least once per episode length), as
+            the thesis resamples obstacles during training; evaluation batches draw theirs from
+            the evaluation seed.
         **overrides: Any other :class:`LocomotionTask` argument.
     """
 
@@ -47,6 +50,7 @@ class NlimbLocomotionTask(LocomotionTask):
         append_design: bool = False,
         instability_speed: float = 1000.0,
         height_scan: bool | None = None,
+        resample_terrain: bool = True,
     ) -> None:
         if height_scan is None:
             height_scan = terrain in HEIGHT_SCAN_TERRAINS
@@ -57,4 +61,5 @@ class NlimbLocomotionTask(LocomotionTask):
             joints_at_limit_cost=joints_at_limit_cost, target_distance=target_distance, min_height=min_height,
             max_abs_pitch=max_abs_pitch, reset_noise=reset_noise, append_design=append_design,
             instability_speed=instability_speed, height_scan=bool(height_scan),
+            resample_terrain=resample_terrain,
         )

@@ -94,6 +94,7 @@ class PPOTrainer(ControllerTrainer):
         self.keep_episodes = bool(keep_episodes)
         self.env: DesignBatchEnv | None = None
         self._env_key: str | None = None
+        self._env_age = 0  # env steps per design since the batch was built
 
     # -- ControllerTrainer --------------------------------------------------------------------
     def _setup(self, ctx: RunContext) -> None:
@@ -130,15 +131,19 @@ class PPOTrainer(ControllerTrainer):
 
     def _train(self, designs: list[Design], env_steps: int) -> TrainResult:
         key = json.dumps([self.ctx.space.to_json(d) for d in designs], sort_keys=True)
-        if not (self.keep_episodes and key == self._env_key and self.env is not None):
+        task = self.ctx.task
+        # a task that resamples its obstacles gets a new batch (so a new layout) once per episode length
+        new_layout = bool(getattr(task, "resamples_terrain", False)) and self._env_age >= int(task.max_steps)
+        if new_layout or not (self.keep_episodes and key == self._env_key and self.env is not None):
             self._close_env()
             self.env = self._make_batch(designs, self.ctx.next_seed())
-            self._env_key = key
+            self._env_key, self._env_age = key, 0
             self.learner.attach(self.env, seed=self.ctx.next_seed())
         t0 = time.perf_counter()
         timing0 = dict(self.learner.timing)
         episodes, metrics, steps = self.learner.learn(env_steps)
         wall = time.perf_counter() - t0
+        self._env_age += steps // len(designs)
         returns = np.full(len(designs), np.nan)
         for i in range(len(designs)):
             rets = [e.ret for e in episodes if e.index == i]

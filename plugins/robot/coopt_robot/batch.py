@@ -12,6 +12,7 @@ from coopt_core.batch import BatchStep, DesignBatchEnv, EpisodeRecord, split
 from coopt_robot.description import RobotDescription
 from coopt_robot.executor import Executor
 from coopt_robot.locomotion import LocomotionRunner, LocomotionTask, RigidShard
+from coopt_robot.terrain import Terrain
 
 
 class ShardWorker:
@@ -23,11 +24,12 @@ class ShardWorker:
         task: The locomotion task.
         features: Their design features.
         seed: Seed of the reset noise.
+        terrain: The batch's ground (None: the task's).
     """
 
     def __init__(self, shard_factory: Callable[[], RigidShard], robots: list[RobotDescription], task: LocomotionTask,
-                 features: np.ndarray | None, seed: int | None) -> None:
-        self.runner = LocomotionRunner(shard_factory(), robots, task, features=features, seed=seed)
+                 features: np.ndarray | None, seed: int | None, terrain: Terrain | None = None) -> None:
+        self.runner = LocomotionRunner(shard_factory(), robots, task, features=features, seed=seed, terrain=terrain)
         k = len(robots)
         self.returns = np.zeros(k)
         self.lengths = np.zeros(k, dtype=np.int64)
@@ -81,9 +83,10 @@ class _WorkerFactory:
     task: LocomotionTask
     features: np.ndarray | None
     seed: int | None
+    terrain: Terrain | None = None
 
     def __call__(self) -> ShardWorker:
-        return ShardWorker(self.shard_factory, self.robots, self.task, self.features, self.seed)
+        return ShardWorker(self.shard_factory, self.robots, self.task, self.features, self.seed, self.terrain)
 
 
 class RigidBatchEnv(DesignBatchEnv):
@@ -101,7 +104,8 @@ class RigidBatchEnv(DesignBatchEnv):
         task: The locomotion task.
         executor: Where the shards run.
         workers: Number of shards.
-        seed: Seed of the first reset.
+        seed: Seed of the first reset, and of the obstacles where the task resamples them
+            (``task.terrain_for(seed)``; every shard shares that terrain).
     """
 
     def __init__(self, shard_factory: Callable[[], RigidShard], designs: Sequence[Any],
@@ -115,8 +119,10 @@ class RigidBatchEnv(DesignBatchEnv):
         rng = np.random.default_rng(seed)
         seeds = rng.integers(0, 2**31 - 1, size=len(self.slices))
         feats = self.features if task.append_design else None
+        self.terrain = task.terrain_for(seed)
+        terrain = None if self.terrain is task.terrain_obj else self.terrain  # the task's travels with it
         executor.start([
-            _WorkerFactory(shard_factory, list(robots[s]), task, None if feats is None else feats[s], int(sd))
+            _WorkerFactory(shard_factory, list(robots[s]), task, None if feats is None else feats[s], int(sd), terrain)
             for s, sd in zip(self.slices, seeds)
         ])
         layouts = executor.call("layout", [()] * len(self.slices))

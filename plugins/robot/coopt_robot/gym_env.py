@@ -62,6 +62,8 @@ class RigidLocomotionEnv(gym.Env):
         super().reset(seed=seed)
         if seed is not None:
             self.runner.rng = np.random.default_rng(seed)
+        if self.task.resamples_terrain:  # a new obstacle layout every episode
+            self.runner.set_terrain(self.task.terrain_for(int(self.np_random.integers(2**31 - 1))))
         obs = self.runner.reset()
         return obs[0, : self.observation_space.shape[0]].copy(), {}
 

@@ -27,7 +27,7 @@ import numpy as np
 from coopt_core.errors import ConfigError
 from coopt_core.task import Task
 from coopt_robot.description import RobotDescription
-from coopt_robot.terrain import TERRAINS, Terrain, make_terrain
+from coopt_robot.terrain import SEEDED_TERRAINS, TERRAINS, Terrain, make_terrain
 
 REWARD_TERMS = ("alive", "progress", "electricity", "stall", "joints_at_limit")
 
@@ -60,6 +60,11 @@ class LocomotionTask(Task):
         scan_x: Forward offsets of the grid (None: N-LIMB's +-0.2 ... +-0.8 m in steps of 0.1).
         scan_y: Sideways offsets of the grid (None: N-LIMB's +-0.1 ... +-0.5 m in steps of 0.1).
         instability_speed: A joint or torso speed above this (rad/s or m/s) counts as a diverged simulation.
+        resample_terrain: Draw new obstacles (gaps, walls) for every batch, from the batch's seed,
+            instead of the one layout of ``terrain_params``; trainers then start a new batch at
+            least once per episode length (``max_steps`` per design), so that training sees a new
+            layout regularly and no layout can be learned by heart. No effect on terrains without
+            obstacles.
     """
 
     name = "locomotion"
@@ -86,6 +91,7 @@ class LocomotionTask(Task):
         height_scan: bool = False,
         scan_x: list[float] | None = None,
         scan_y: list[float] | None = None,
+        resample_terrain: bool = False,
     ) -> None:
         terrain_params = dict(terrain_params or {})
         if terrain not in TERRAINS:
@@ -107,6 +113,7 @@ class LocomotionTask(Task):
             instability_speed=float(instability_speed), height_scan=bool(height_scan),
             scan_x=None if scan_x is None else [float(v) for v in scan_x],
             scan_y=None if scan_y is None else [float(v) for v in scan_y],
+            resample_terrain=bool(resample_terrain),
         )
         self.terrain_obj: Terrain = make_terrain(terrain, **terrain_params)
         sx = np.asarray(scan_x if scan_x is not None else _nlimb_offsets(0.2, 0.8), dtype=np.float64)
@@ -120,6 +127,19 @@ class LocomotionTask(Task):
         if item in params:
             return params[item]
         raise AttributeError(item)
+
+    @property
+    def resamples_terrain(self) -> bool:
+        """Whether each batch draws its own obstacle layout (see ``resample_terrain``)."""
+        return bool(self.params.get("resample_terrain")) and self.params["terrain"] in SEEDED_TERRAINS
+
+    def terrain_for(self, seed: int | None) -> Terrain:
+        """The terrain of a batch started with ``seed``: a layout drawn from it when the task
+        resamples its obstacles, else the task's one terrain."""
+        if not self.resamples_terrain or seed is None:
+            return self.terrain_obj
+        params = {**self.params["terrain_params"], "seed": int(seed) % (2**31 - 1)}
+        return make_terrain(self.params["terrain"], **params)
 
     @property
     def dt(self) -> float:
@@ -245,24 +265,32 @@ class LocomotionRunner:
         task: The locomotion task.
         features: Design features ``(k, d)`` appended when ``task.append_design``.
         seed: Seed of the reset noise.
+        terrain: The ground (None: the task's ``terrain_obj``).
     """
 
     def __init__(self, shard: RigidShard, robots: list[RobotDescription], task: LocomotionTask,
-                 features: np.ndarray | None = None, seed: int | None = None) -> None:
+                 features: np.ndarray | None = None, seed: int | None = None,
+                 terrain: Terrain | None = None) -> None:
         self.shard = shard
         self.task = task
+        self.terrain = task.terrain_obj if terrain is None else terrain
         self.rng = np.random.default_rng(seed)
         self.features = None if features is None else np.asarray(features, dtype=np.float32).reshape(len(robots), -1)
         self.set_robots(robots, self.features)
 
     # -- configuration -------------------------------------------------------------------------
+    def set_terrain(self, terrain: Terrain) -> None:
+        """Rebuild the shard on another ground (e.g. a resampled obstacle layout)."""
+        self.terrain = terrain
+        self.set_robots(self.robots, self.features)
+
     def set_robots(self, robots: list[RobotDescription], features: np.ndarray | None = None) -> None:
         """Rebuild the shard for new robots (e.g. a new design per episode)."""
         task = self.task
         self.robots = list(robots)
         if features is not None:
             self.features = np.asarray(features, dtype=np.float32).reshape(len(robots), -1)
-        self.shard.build(self.robots, task.terrain_obj, task)
+        self.shard.build(self.robots, self.terrain, task)
         k = len(self.robots)
         self.n_act = np.array([r.num_actuators for r in self.robots])
         self.n_feet = np.array([len(r.feet) for r in self.robots])
@@ -347,7 +375,7 @@ class LocomotionRunner:
             q = np.where(self.limited[i, :n], np.clip(q, self.lo[i, :n], self.hi[i, :n]), q)
             r = self.robots[i]
             pos = np.asarray(r.spawn_pos, dtype=np.float64).copy()
-            pos[2] += float(self.task.terrain_obj.nominal_height(pos[0], pos[1]))
+            pos[2] += float(self.terrain.nominal_height(pos[0], pos[1]))
             self.shard.set_state(int(i), pos, q)
         self.shard.read(self.state)
         obs, h, _, _, _, dist = self._measure()
@@ -425,10 +453,10 @@ class LocomotionRunner:
             positions, scaled joint velocities (views, valid until the next call) and distance to
             the target.
         """
-        st, t = self.state, self.task
+        st = self.state
         target = self._c[4]
         pos = st.torso_pos
-        h = pos[:, 2] - t.terrain_obj.nominal_height(pos[:, 0], pos[:, 1])
+        h = pos[:, 2] - self.terrain.nominal_height(pos[:, 0], pos[:, 1])
         roll, pitch, yaw = _roll_pitch_yaw(st.torso_quat)
         src = self._src
         dx = target - st.link_xy[:, 0]
@@ -464,4 +492,4 @@ class LocomotionRunner:
         off = self.task.scan_points
         px = pos[:, 0:1] + cos_yaw[:, None] * off[None, :, 0] - sin_yaw[:, None] * off[None, :, 1]
         py = pos[:, 1:2] + sin_yaw[:, None] * off[None, :, 0] + cos_yaw[:, None] * off[None, :, 1]
-        return self.task.terrain_obj.height(px, py) - pos[:, 2:3]
+        return self.terrain.height(px, py) - pos[:, 2:3]

@@ -18,6 +18,8 @@ import numpy as np
 from coopt_core.errors import ConfigError, unknown_name
 
 TERRAINS = ("level", "incline", "flat_field", "gaps", "walls")
+SEEDED_TERRAINS = ("gaps", "walls")
+"""Terrains whose obstacles are drawn from a seed (and so can be resampled)."""
 
 
 @dataclass(frozen=True, eq=False)

@@ -20,3 +20,6 @@ append_design: false
 instability_speed: 1000.0
 # Terrain heights at 14 x 10 points around the torso in the observation; null: on for gaps and walls.
 height_scan: null
+# New gaps or walls for every batch (trainers start one at least once per episode length), drawn
+# from the batch's seed: obstacles are resampled during training, as in the thesis.
+resample_terrain: true

@@ -21,3 +21,5 @@ instability_speed: 1000.0
 height_scan: false
 scan_x: null
 scan_y: null
+# gaps / walls: new obstacles for every batch (at least once per episode length) instead of one layout
+resample_terrain: false

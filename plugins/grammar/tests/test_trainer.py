@@ -112,3 +112,13 @@ def test_terrain_dim_that_contradicts_the_task_is_a_user_error(tmp_path: Path):
     assert proc.returncode == 2, proc.stdout[-2000:] + proc.stderr[-2000:]
     assert "terrain_dim=5" in proc.stderr and "observes 0 terrain heights" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_plain_ppo_on_a_grammar_space_is_a_user_error_that_names_nlimb_ppo(tmp_path: Path):
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    coopt = str(Path(sys.executable).with_name("coopt"))
+    cmd = [coopt, "run", "+space=quadruped_grammar", "+sim=mujoco", "trainer=ppo", "budget=smoke", "progress=false"]
+    proc = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 2, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert "PPO needs one padded size" in proc.stderr and "trainer=nlimb_ppo" in proc.stderr
+    assert "Traceback" not in proc.stderr

@@ -120,7 +120,9 @@ class PPOTrainer(ControllerTrainer):
                 f"Trainer 'ppo' built its policy for observations of size {self.obs_dim}, actions of size "
                 f"{self.act_dim} and {self.feat_dim} design features (the default design of "
                 f"'{self.ctx.space.name}'), but simulator '{self.ctx.simulator.name}' gave a batch with "
-                f"{env.obs_dim}, {env.act_dim} and {feat_dim}. PPO needs one padded size for all designs."
+                f"{env.obs_dim}, {env.act_dim} and {feat_dim}. PPO needs one padded size for all designs; for spaces "
+                "whose designs differ in size, such as graph grammars, use trainer=nlimb_ppo (with "
+                "trainer.policy=mlp for this MLP policy on padded observations)."
             )
         return env
 

@@ -1,13 +1,14 @@
 """How well N-LIMB's universal controller does on designs it did not choose (thesis figure 4.6).
 
-Run: python bench/grammar/generalization.py NLIMB_RUN_DIR RANDOM_SEARCH_RUN_DIR [--episodes 5]
+Run: python bench/grammar/generalization.py NLIMB_RUN_DIR RANDOM_SEARCH_RUN_DIR... [--episodes 5]
 
 The ``random_search`` run sampled designs uniformly (N-LIMB's initial design distribution) and trained
 a controller for each. For every checkpoint the N-LIMB (``coopt``) run kept (``keep_checkpoints``,
 plus its final one), this loads the universal controller as it was then and evaluates it,
 deterministically, on each of those designs; the relative reward is the universal controller's
 total return over the designs divided by their own controllers' total (designs whose own return
-is not positive are left out of both sums, as a ratio to them means nothing). Writes
+is not positive are left out of both sums, as a ratio to them means nothing). Several random-search
+runs (e.g. the halves of a baseline run side by side) pool their designs. Writes
 ``generalization.json`` and ``generalization.png`` into the N-LIMB run directory.
 
 The random-search run may still be running: its finished designs are read from its last checkpoint,
@@ -25,16 +26,18 @@ from pathlib import Path
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("nlimb_dir", type=Path)
-    parser.add_argument("random_dir", type=Path)
+    parser.add_argument("random_dirs", type=Path, nargs="+")
     parser.add_argument("--episodes", type=int, default=5)
     args = parser.parse_args()
 
     from coopt_core.runner import CHECKPOINT, Run, load_run_config
 
-    baseline_run = Run(load_run_config(args.random_dir), args.random_dir)
-    _, baseline = baseline_run.load_finished()
-    designs = [(d, float(s)) for d, s in baseline.history if float(s) > 0]
-    print(f"{len(designs)} of {len(baseline.history)} baseline designs have a positive own return")
+    history = []
+    for random_dir in args.random_dirs:
+        _, baseline = Run(load_run_config(random_dir), random_dir).load_finished()
+        history += baseline.history
+    designs = [(d, float(s)) for d, s in history if float(s) > 0]
+    print(f"{len(designs)} of {len(history)} baseline designs have a positive own return")
 
     out_path = args.nlimb_dir / "generalization.json"
     done_before: dict[tuple[float, str], float] = {}
@@ -63,8 +66,8 @@ def main() -> None:
         print(f"at {done:>9,} steps ({fraction:.0%}): universal {sum(universal) / len(own):8.1f}   "
               f"own {sum(own) / len(own):8.1f}   relative reward {ratio:.2f}", flush=True)
     warmup = int(algo.warmup_steps) if hasattr(algo, "warmup_steps") else None
-    out = {"nlimb_run": str(args.nlimb_dir), "random_run": str(args.random_dir), "episodes": args.episodes,
-           "warmup_steps": warmup, "total_steps": total, "points": points}
+    out = {"nlimb_run": str(args.nlimb_dir), "random_runs": [str(d) for d in args.random_dirs],
+           "episodes": args.episodes, "warmup_steps": warmup, "total_steps": total, "points": points}
     out_path.write_text(json.dumps(out, indent=1))
     plot(points, warmup, args.nlimb_dir / "generalization.png")
 

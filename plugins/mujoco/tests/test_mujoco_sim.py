@@ -137,8 +137,9 @@ def test_inline_and_process_batches_agree() -> None:
         b.reset()
         outs.append(np.stack([b.step(rng.uniform(-1, 1, (3, 3))).obs for _ in range(5)]))
         b.close()
-    # the shards draw reset noise from their own seeds, so compare the dynamics, not the values
+    # each design draws its reset noise from its own seed: one shard or two, the numbers are the same
     assert outs[0].shape == outs[1].shape and np.all(np.isfinite(outs[1]))
+    np.testing.assert_array_equal(outs[0], outs[1])
 
 
 def test_rendered_frame_is_not_blank() -> None:

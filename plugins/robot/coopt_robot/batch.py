@@ -23,12 +23,12 @@ class ShardWorker:
         robots: The shard's robots.
         task: The locomotion task.
         features: Their design features.
-        seed: Seed of the reset noise.
+        seed: Seeds of the reset noise, one per robot.
         terrain: The batch's ground (None: the task's).
     """
 
     def __init__(self, shard_factory: Callable[[], RigidShard], robots: list[RobotDescription], task: LocomotionTask,
-                 features: np.ndarray | None, seed: int | None, terrain: Terrain | None = None) -> None:
+                 features: np.ndarray | None, seed: Sequence[int] | None, terrain: Terrain | None = None) -> None:
         self.runner = LocomotionRunner(shard_factory(), robots, task, features=features, seed=seed, terrain=terrain)
         k = len(robots)
         self.returns = np.zeros(k)
@@ -38,10 +38,10 @@ class ShardWorker:
         """Observation and action sizes of each design."""
         return self.runner.obs_sizes.copy(), self.runner.n_act.copy()
 
-    def reset(self, seed: int | None) -> np.ndarray:
-        """Reset all designs."""
-        if seed is not None:
-            self.runner.rng = np.random.default_rng(seed)
+    def reset(self, seeds: Sequence[int] | None) -> np.ndarray:
+        """Reset all designs (reseeding each robot's reset noise when ``seeds`` are given)."""
+        if seeds is not None:
+            self.runner.seed_robots(seeds)
         self.returns[:] = 0
         self.lengths[:] = 0
         return self.runner.reset()
@@ -82,7 +82,7 @@ class _WorkerFactory:
     robots: list[RobotDescription]
     task: LocomotionTask
     features: np.ndarray | None
-    seed: int | None
+    seed: Sequence[int] | None
     terrain: Terrain | None = None
 
     def __call__(self) -> ShardWorker:
@@ -116,14 +116,15 @@ class RigidBatchEnv(DesignBatchEnv):
         self.task = task
         self.executor = executor
         self.slices = split(len(self.designs), workers)
-        rng = np.random.default_rng(seed)
-        seeds = rng.integers(0, 2**31 - 1, size=len(self.slices))
+        # one seed per design, not per shard: the numbers do not depend on the number of workers
+        seeds = np.random.default_rng(seed).integers(0, 2**31 - 1, size=len(self.designs))
         feats = self.features if task.append_design else None
         self.terrain = task.terrain_for(seed)
         terrain = None if self.terrain is task.terrain_obj else self.terrain  # the task's travels with it
         executor.start([
-            _WorkerFactory(shard_factory, list(robots[s]), task, None if feats is None else feats[s], int(sd), terrain)
-            for s, sd in zip(self.slices, seeds)
+            _WorkerFactory(shard_factory, list(robots[s]), task, None if feats is None else feats[s],
+                           [int(sd) for sd in seeds[s]], terrain)
+            for s in self.slices
         ])
         layouts = executor.call("layout", [()] * len(self.slices))
         obs_sizes = np.concatenate([lo[0] for lo in layouts])
@@ -141,7 +142,7 @@ class RigidBatchEnv(DesignBatchEnv):
 
     def reset(self, seed: int | None = None) -> np.ndarray:
         seed = self._seed if seed is None else seed
-        args = [(None if seed is None else seed + 7919 * k,) for k in range(len(self.slices))]
+        args = [(None if seed is None else [seed + 7919 * i for i in range(s.start, s.stop)],) for s in self.slices]
         return self._gather(self.executor.call("reset", args), self.obs_dim)
 
     def step(self, actions: np.ndarray) -> BatchStep:

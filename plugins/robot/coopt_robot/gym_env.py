@@ -61,7 +61,7 @@ class RigidLocomotionEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         if seed is not None:
-            self.runner.rng = np.random.default_rng(seed)
+            self.runner.seed_robots([seed])
         if self.task.resamples_terrain:  # a new obstacle layout every episode
             self.runner.set_terrain(self.task.terrain_for(int(self.np_random.integers(2**31 - 1))))
         obs = self.runner.reset()

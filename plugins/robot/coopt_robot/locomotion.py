@@ -19,6 +19,7 @@ and :class:`LocomotionRunner` turns it into rewards, so the semantics are identi
 from __future__ import annotations
 
 import abc
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -264,19 +265,30 @@ class LocomotionRunner:
         robots: One robot description per slot.
         task: The locomotion task.
         features: Design features ``(k, d)`` appended when ``task.append_design``.
-        seed: Seed of the reset noise.
+        seed: Seed of the reset noise: one per robot (each robot draws from its own generator, so a
+            batch's numbers do not depend on how it is split into shards), or one for all.
         terrain: The ground (None: the task's ``terrain_obj``).
     """
 
     def __init__(self, shard: RigidShard, robots: list[RobotDescription], task: LocomotionTask,
-                 features: np.ndarray | None = None, seed: int | None = None,
+                 features: np.ndarray | None = None, seed: int | Sequence[int] | None = None,
                  terrain: Terrain | None = None) -> None:
         self.shard = shard
         self.task = task
         self.terrain = task.terrain_obj if terrain is None else terrain
-        self.rng = np.random.default_rng(seed)
         self.features = None if features is None else np.asarray(features, dtype=np.float32).reshape(len(robots), -1)
         self.set_robots(robots, self.features)
+        self.seed_robots(seed)
+
+    def seed_robots(self, seed: int | Sequence[int] | None) -> None:
+        """Seed the reset noise: one seed per robot, or one spread over all of them."""
+        k = len(self.robots)
+        if seed is None or isinstance(seed, (int, np.integer)):
+            self.rngs = [np.random.default_rng(c) for c in np.random.SeedSequence(seed).spawn(k)]
+            return
+        if len(seed) != k:
+            raise ValueError(f"seed_robots got {len(seed)} seeds for {k} robots")
+        self.rngs = [np.random.default_rng(int(sd)) for sd in seed]
 
     # -- configuration -------------------------------------------------------------------------
     def set_terrain(self, terrain: Terrain) -> None:
@@ -288,6 +300,8 @@ class LocomotionRunner:
         """Rebuild the shard for new robots (e.g. a new design per episode)."""
         task = self.task
         self.robots = list(robots)
+        if len(getattr(self, "rngs", self.robots)) != len(self.robots):
+            self.seed_robots(None)  # a new number of robots: fresh generators
         if features is not None:
             self.features = np.asarray(features, dtype=np.float32).reshape(len(robots), -1)
         self.shard.build(self.robots, self.terrain, task)
@@ -371,7 +385,7 @@ class LocomotionRunner:
         noise = self.task.reset_noise
         for i in idx:
             n = self.n_act[i]
-            q = self.init_q[i, :n] + self.rng.uniform(-noise, noise, size=n)
+            q = self.init_q[i, :n] + self.rngs[i].uniform(-noise, noise, size=n)
             q = np.where(self.limited[i, :n], np.clip(q, self.lo[i, :n], self.hi[i, :n]), q)
             r = self.robots[i]
             pos = np.asarray(r.spawn_pos, dtype=np.float64).copy()

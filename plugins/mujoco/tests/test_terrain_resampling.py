@@ -94,3 +94,10 @@ def test_gym_env_of_a_resampling_task_draws_new_gaps_each_episode_reproducibly()
     h = model.hfield_data.reshape(model.hfield_nrow[0], model.hfield_ncol[0])
     assert np.array_equal(h.T < 0.5, first < -1.0)  # the physics uses the drawn layout
     env.close()
+
+
+def test_a_resample_terrain_that_is_not_a_boolean_is_a_config_error() -> None:
+    from coopt_core.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="task.resample_terrain must be true or false; got 'sometimes'"):
+        LocomotionTask(terrain="gaps", resample_terrain="sometimes")

@@ -95,6 +95,8 @@ class LocomotionTask(Task):
         resample_terrain: bool = False,
     ) -> None:
         terrain_params = dict(terrain_params or {})
+        if not isinstance(resample_terrain, (bool, np.bool_)):
+            raise ConfigError(f"task.resample_terrain must be true or false; got {resample_terrain!r}.")
         if terrain not in TERRAINS:
             from coopt_core.errors import unknown_name
 

@@ -119,6 +119,7 @@ def test_sweep_then_compare_then_eval_and_report(cli):
     fresh = json.loads((runs[0] / "eval_seed7_episodes2.json").read_text())
     assert (fresh["seed"], fresh["episodes"]) == (7, 2) and (runs[0] / "eval.json").exists()
     assert_user_error(cli("eval", str(runs[0]), "--episodes", "0"), "episodes must be >= 1; got 0")
+    assert_user_error(cli("eval", str(runs[0]), "--seed", "-1"), "seed must be >= 0; got -1")
     (runs[0] / "plots" / "metrics.png").unlink()
     rep = cli("report", str(runs[0]))
     assert rep.returncode == 0, rep.stderr

@@ -302,7 +302,7 @@ class LocomotionRunner:
         """Rebuild the shard for new robots (e.g. a new design per episode)."""
         task = self.task
         self.robots = list(robots)
-        if len(getattr(self, "rngs", self.robots)) != len(self.robots):
+        if hasattr(self, "rngs") and len(self.rngs) != len(self.robots):
             self.seed_robots(None)  # a new number of robots: fresh generators
         if features is not None:
             self.features = np.asarray(features, dtype=np.float32).reshape(len(robots), -1)

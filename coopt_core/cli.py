@@ -32,6 +32,7 @@ HYDRA_VALUE_FLAGS = {"--cfg", "-c", "--package", "-p", "--config-path", "-cp", "
                      "--config-dir", "-cd", "--experimental-rerun"}
 HYDRA_INFO_VALUES = {"all", "config", "defaults", "defaults-tree", "plugins", "searchpath"}
 OVERRIDE = re.compile(r"^(\+\+|\+|~)?([A-Za-z_][A-Za-z0-9_]*)=(.*)$")
+SETTING = re.compile(r"^(\+\+|\+|~)?([A-Za-z_][\w.]*)=")  # any key, dotted too
 
 hydra_support.register_resolvers()
 
@@ -154,9 +155,10 @@ def resolve_components(overrides: list[str], registry: Registry) -> list[str]:
     defaults: dict[str, str] = {}
     for comp in (registry.get("sim", chosen["sim"][0]), space):  # the space's choices win
         defaults.update(comp.defaults)
-    for group in GROUP_ORDER[2:]:
-        if group not in chosen and group in defaults and defaults[group] in registry.components[group]:
-            out.append(f"+{group}={defaults[group]}")
+    added = [group for group in GROUP_ORDER[2:]
+             if group not in chosen and group in defaults and defaults[group] in registry.components[group]]
+    out += [f"+{group}={defaults[group]}" for group in added]
+    out += _default_settings(defaults, added, overrides)
     present = {m.group(2) for m in map(OVERRIDE.match, out) if m and m.group(1) != "~"}
     if "algorithm" not in present:
         raise CooptError(
@@ -176,6 +178,17 @@ def resolve_components(overrides: list[str], registry: Registry) -> list[str]:
                     f"'+{group}=NAME' from: {', '.join(registry.names(group)) or '(none installed)'}."
                 )
     return out
+
+
+def _default_settings(defaults: dict[str, str], added: list[str], overrides: list[str]) -> list[str]:
+    """Settings (``group.key: value``) a space or simulator gives its default components.
+
+    A setting applies only to a group whose component was added as the default (not chosen on the
+    command line) and only if the command line does not set the same key.
+    """
+    typed = {m.group(2) for m in map(SETTING.match, overrides) if m}
+    return [f"{key}={value}" for key, value in defaults.items()
+            if key.split(".")[0] in added and "." in key and key not in typed]
 
 
 def budget_names() -> list[str]:

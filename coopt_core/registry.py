@@ -36,7 +36,9 @@ class Component:
         factory: The class or function that builds it from keyword parameters.
         plugin: The name of the plugin that registered it.
         description: One line for ``coopt list``.
-        defaults: Components a run uses with it when the command line names none (spaces, simulators).
+        defaults: Components a run uses with it when the command line names none (spaces, simulators),
+            as ``{group: name}``, and settings of those default components as ``{"group.key": value}``
+            (e.g. a PPO setting tuned for a robot family).
     """
 
     type: str

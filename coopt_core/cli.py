@@ -324,8 +324,10 @@ def cmd_info(args: list[str]) -> int:
     comp = registry.get(ns.type, ns.name)
     node = compose_component(registry, ns.type, ns.name)
     print(f"{COMPONENT_LABELS[ns.type]} '{comp.name}' from plugin '{comp.plugin}': {comp.description}")
-    if comp.defaults:
-        print("default components: " + ", ".join(f"{k}={v}" for k, v in comp.defaults.items()))
+    for label, is_setting in (("default components", False), ("their settings", True)):
+        items = [f"{k}={v}" for k, v in comp.defaults.items() if ("." in k) == is_setting]
+        if items:
+            print(f"{label}: " + ", ".join(items))
     print("config (override as " + f"{ns.type}.KEY=VALUE):")
     print("  " + OmegaConf.to_yaml(node).strip().replace("\n", "\n  "))
     if ns.type == "space":

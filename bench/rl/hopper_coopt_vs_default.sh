@@ -1,24 +1,33 @@
 #!/bin/bash
-# Co-optimization against the default design on the Roboschool Hopper, level ground, at one budget and
-# several seeds: one core per run, two runs at a time (a queue, so 2 cores stay busy).
+# Co-optimization against the default design (and, optionally, the per-design searches) on the
+# Roboschool Hopper, level ground, at one budget and several seeds: one core per run, two runs at a
+# time from a queue, so both cores stay busy.
 #   bash bench/rl/hopper_coopt_vs_default.sh OUT_DIR [STEPS=3000000] [SEEDS="0 1 2"] [OVERRIDE ...]
+#   METHODS="random_search bayesopt" bash bench/rl/hopper_coopt_vs_default.sh OUT_DIR ...
 #   coopt compare OUT_DIR/*_s*                   (the table)
 # Co-optimization: GMM lr 0.3, warm-up 10% of the budget, a component pruned every STEPS/12, the last
-# 25% on the mode. OVERRIDEs (e.g. trainer.target_kl=0.02) go to every run.
+# 25% on the mode. random_search / bayesopt: 10 designs, each its own controller for STEPS/10.
+# OVERRIDEs (e.g. trainer.target_kl=0.02) go to every run.
 set -euo pipefail
 OUT=$(realpath -m "${1:-runs/hopper_coopt_vs_default}")
 STEPS=${2:-3000000}
 SEEDS=${3:-0 1 2}
+METHODS=${METHODS:-coopt fixed_design}
 shift $(( $# < 3 ? $# : 3 ))
 mkdir -p "$OUT"
 export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 MUJOCO_GL=${MUJOCO_GL:-osmesa}
 COMMON="+space=hopper threads=1 progress=false algorithm.total_steps=$STEPS $*"
-COOPT="+algorithm=coopt algorithm.warmup_steps=$((STEPS / 10)) algorithm.mode_steps=$((STEPS / 4)) "
-COOPT+="distribution.prune_every=$((STEPS / 12)) distribution.lr=0.3"
+declare -A ARGS=(
+  [coopt]="+algorithm=coopt algorithm.warmup_steps=$((STEPS / 10)) algorithm.mode_steps=$((STEPS / 4)) distribution.prune_every=$((STEPS / 12)) distribution.lr=0.3"
+  [fixed_design]="+algorithm=fixed_design"
+  [random_search]="+algorithm=random_search algorithm.num_designs=10"
+  [bayesopt]="+algorithm=bayesopt algorithm.num_designs=10"
+)
 : > "$OUT/jobs.txt"
 for s in $SEEDS; do
-  echo "coopt run $COMMON $COOPT seed=$s hydra.run.dir=$OUT/coopt_s$s > $OUT/coopt_s$s.log 2>&1" >> "$OUT/jobs.txt"
-  echo "coopt run $COMMON +algorithm=fixed_design seed=$s hydra.run.dir=$OUT/fixed_design_s$s > $OUT/fixed_design_s$s.log 2>&1" >> "$OUT/jobs.txt"
+  for m in $METHODS; do
+    echo "coopt run $COMMON ${ARGS[$m]} seed=$s hydra.run.dir=$OUT/${m}_s$s > $OUT/${m}_s$s.log 2>&1" >> "$OUT/jobs.txt"
+  done
 done
 tr '\n' '\0' < "$OUT/jobs.txt" | xargs -0 -P 2 -I{} bash -c "{}"
 coopt compare "$OUT"/*_s* --out "$OUT"

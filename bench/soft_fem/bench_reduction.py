@@ -10,7 +10,8 @@ cached full-order runs, whose wall times were measured when those runs were made
 
 Needs the reductions in the cache: ``python -m coopt_soft_fem.build_reductions --grid``.
 Full-order trajectories are cached in ``$COOPT_SOFT_FEM_CACHE/bench_full_<s>s.npz``.
-Writes ``bench/soft_fem/results/reduction.json`` and ``fig58.png``.
+Writes ``bench/soft_fem/results/reduction.json`` (``reduction_<s>s.json`` for other durations than 6 s,
+e.g. ``--stage full --seconds 20`` for the 20-s crawl distances) and ``fig58.png``.
 """
 
 from __future__ import annotations
@@ -187,7 +188,8 @@ def main() -> None:
     ap.add_argument("--stage", default="all")
     args = ap.parse_args()
     OUT.mkdir(parents=True, exist_ok=True)
-    report_path = OUT / "reduction.json"
+    # the 6-s runs are the reference report; other durations get their own file
+    report_path = OUT / ("reduction.json" if args.seconds == 6.0 else f"reduction_{args.seconds:g}s.json")
     report = json.loads(report_path.read_text()) if report_path.exists() else {}
     report["load_at_start"] = os.getloadavg()[0]
     if args.stage in ("all", "episode"):
@@ -224,6 +226,8 @@ def main() -> None:
                 report["grid"] = rows
                 report_path.write_text(json.dumps(report, indent=2))
         try:
+            if args.stage == "full":
+                raise RuntimeError("no grid to plot (stage full)")
             import matplotlib
 
             matplotlib.use("Agg")

@@ -191,6 +191,35 @@ def _default_settings(defaults: dict[str, str], added: list[str], overrides: lis
             if key.split(".")[0] in added and "." in key and key not in typed]
 
 
+def check_setting_keys(overrides: list[str]) -> None:
+    """Refuse a setting whose key the run config lacks, with "Did you mean", before Hydra runs.
+
+    Only plain ``group.key=value`` overrides are checked (``+`` appends a key on purpose; ``hydra.``
+    keys are Hydra's). Anything that does not compose here (a sweep, a bad value) is left to Hydra.
+
+    Raises:
+        UnknownComponentError: For a key that is not in its config node, naming the node's keys.
+    """
+    from omegaconf import DictConfig, OmegaConf
+
+    from coopt_core.config import compose_resolved
+
+    settings = [m.group(2) for m in map(SETTING.match, overrides)
+                if m and m.group(1) is None and "." in m.group(2) and not m.group(2).startswith("hydra.")]
+    if not settings:
+        return
+    try:
+        cfg = compose_resolved([o for o in overrides if (m := SETTING.match(o)) is None or m.group(2) not in settings])
+    except Exception:  # noqa: BLE001 - Hydra reports what does not compose
+        return
+    for key in settings:
+        parent, _, leaf = key.rpartition(".")
+        node = OmegaConf.select(cfg, parent)
+        if isinstance(node, DictConfig) and leaf not in node:
+            raise unknown_name(f"'{parent}' setting", leaf, [str(k) for k in node.keys()],
+                               hint=f"To add a new key on purpose, write '+{key}=...'.")
+
+
 def budget_names() -> list[str]:
     """The options of the ``budget`` group."""
     from importlib.resources import files
@@ -265,6 +294,7 @@ def cmd_run(args: list[str]) -> int:
                         for f in flags)
     if not (informational and not overrides):
         overrides = resolve_components(overrides, registry)
+        check_setting_keys(overrides)
     _State.multirun = any(f in ("-m", "--multirun") for f in flags)
     _State.task_started = False
     _State.failures = []

@@ -23,10 +23,14 @@ def compose_run_config(overrides: Sequence[str], registry: Registry | None = Non
 
     registry = registry or get_registry()
     hydra_support.install(registry.config_dirs())
-    resolved = resolve_components(list(overrides), registry)
+    return compose_resolved(resolve_components(list(overrides), registry))
+
+
+def compose_resolved(overrides: Sequence[str]) -> DictConfig:
+    """Compose a run config from overrides whose components are already resolved (search path installed)."""
     GlobalHydra.instance().clear()
     with initialize_config_module(config_module="coopt_conf", version_base="1.3"):
-        return compose(config_name="config", overrides=resolved)
+        return compose(config_name="config", overrides=list(overrides))
 
 
 def compose_component(registry: Registry, ctype: str, name: str) -> DictConfig:

@@ -74,6 +74,8 @@ def run_inprocess(example_registry, monkeypatch, tmp_path, capsys):
         (["+space=pendulum_arm", "budget=smoke", "trainer.population=many"],
          ["'trainer.population'", "must be int", "'many'"]),
         (["+space=pendulum_arm", "budget=smoke", "+trainer.popsize=3"], ["no parameter 'popsize'"]),
+        (["+space=pendulum_arm", "budget=smoke", "trainer.populaton=3"],
+         ["Unknown 'trainer' setting 'populaton'", "Did you mean 'population'?", "'+trainer.populaton=...'"]),
         (["+space=pendulum_arm", "budget=smoke", "algorithm.total_steps=0"], ["algorithm.total_steps must be >= 1"]),
         (["+space=lonely_space"], ["No installed simulator accepts", "lonely"]),
         (["+space=bare_space"], ["Algorithm 'coopt' needs a trainer", "'not_installed'", "cem"]),

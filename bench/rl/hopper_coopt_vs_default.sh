@@ -7,7 +7,7 @@
 #   coopt compare OUT_DIR/*_s*                   (the table)
 # Co-optimization: GMM lr 0.3, warm-up 10% of the budget, a component pruned every STEPS/12, the last
 # 25% on the mode. random_search / bayesopt: 10 designs, each its own controller for STEPS/10.
-# OVERRIDEs (e.g. trainer.target_kl=0.02) go to every run.
+# OVERRIDEs (e.g. trainer.target_kl=0.02, algorithm.mode_steps=1500000) go to every run and win.
 set -euo pipefail
 OUT=$(realpath -m "${1:-runs/hopper_coopt_vs_default}")
 STEPS=${2:-3000000}
@@ -16,7 +16,8 @@ METHODS=${METHODS:-coopt fixed_design}
 shift $(( $# < 3 ? $# : 3 ))
 mkdir -p "$OUT"
 export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 MUJOCO_GL=${MUJOCO_GL:-osmesa}
-COMMON="+space=hopper threads=1 progress=false algorithm.total_steps=$STEPS $*"
+COMMON="+space=hopper threads=1 progress=false algorithm.total_steps=$STEPS"
+EXTRA="$*"  # last, so they win over the settings below
 declare -A ARGS=(
   [coopt]="+algorithm=coopt algorithm.warmup_steps=$((STEPS / 10)) algorithm.mode_steps=$((STEPS / 4)) distribution.prune_every=$((STEPS / 12)) distribution.lr=0.3"
   [fixed_design]="+algorithm=fixed_design"
@@ -26,7 +27,7 @@ declare -A ARGS=(
 : > "$OUT/jobs.txt"
 for s in $SEEDS; do
   for m in $METHODS; do
-    echo "coopt run $COMMON ${ARGS[$m]} seed=$s hydra.run.dir=$OUT/${m}_s$s > $OUT/${m}_s$s.log 2>&1" >> "$OUT/jobs.txt"
+    echo "coopt run $COMMON ${ARGS[$m]} $EXTRA seed=$s hydra.run.dir=$OUT/${m}_s$s > $OUT/${m}_s$s.log 2>&1" >> "$OUT/jobs.txt"
   done
 done
 tr '\n' '\0' < "$OUT/jobs.txt" | xargs -0 -P 2 -I{} bash -c "{}"

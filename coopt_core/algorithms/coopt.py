@@ -3,7 +3,9 @@
 Each iteration samples ``designs_per_iter`` designs from the design distribution, trains the shared
 design-conditioned controller on all of them at once (``trainer.train``), and -- after a warm-up
 during which the distribution stays frozen -- moves the distribution toward the designs that did
-well (``distribution.update``). A final phase trains the controller on the distribution's mode.
+well (``distribution.update``). A final phase trains the controller on the distribution's mode --
+the shared controller by default, or a fresh one (``fresh_mode_controller``) where the shared
+controller's gait is a local optimum for every design that fine-tuning on the mode does not leave.
 Chapter 3 is this loop with PPO and a Gaussian mixture, chapter 4 with a transformer policy and an
 autoregressive grammar distribution, chapter 5 with SAC and a Gibbs distribution.
 """
@@ -35,6 +37,7 @@ class CoOptimization(Algorithm):
         designs_per_iter: Designs sampled per iteration (algorithm 2's batch; 1 is algorithm 1).
         warmup_steps: Steps before the distribution starts to move.
         mode_steps: Final steps that train the controller on the distribution's mode only.
+        fresh_mode_controller: Start the mode phase from a fresh controller instead of the shared one.
         eval_episodes: Episodes to score the final design.
         top_k: Number of best sampled designs kept.
     """
@@ -49,6 +52,7 @@ class CoOptimization(Algorithm):
         designs_per_iter: int = 8,
         warmup_steps: int = 0,
         mode_steps: int = 0,
+        fresh_mode_controller: bool = False,
         eval_episodes: int = 5,
         top_k: int = 5,
     ) -> None:
@@ -66,6 +70,8 @@ class CoOptimization(Algorithm):
         self.designs_per_iter = int(designs_per_iter)
         self.warmup_steps = int(warmup_steps)
         self.mode_steps = int(mode_steps)
+        self.fresh_mode_controller = bool(fresh_mode_controller)
+        self.controller_reset = False
         self.eval_episodes = int(eval_episodes)
         self.top_k = int(top_k)
         self.env_steps = 0
@@ -85,6 +91,9 @@ class CoOptimization(Algorithm):
     def step(self, ctx: RunContext) -> dict[str, Any]:
         phase = self.phase()
         if phase == "mode":
+            if self.fresh_mode_controller and not self.controller_reset:
+                self.trainer.reset_controller()
+                self.controller_reset = True
             designs = [self.distribution.mode()] * self.designs_per_iter
         else:
             designs, _ = self.distribution.sample(self.designs_per_iter, ctx.torch_gen)
@@ -118,6 +127,7 @@ class CoOptimization(Algorithm):
     def state_dict(self) -> dict[str, Any]:
         return {
             "env_steps": self.env_steps,
+            "controller_reset": self.controller_reset,
             "distribution": self.distribution.full_state(),
             "trainer": self.trainer.state_dict(),
             "leaderboard": self.leaderboard.state_dict(),
@@ -125,6 +135,7 @@ class CoOptimization(Algorithm):
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.env_steps = int(state["env_steps"])
+        self.controller_reset = bool(state.get("controller_reset", False))
         self.distribution.load_full_state(state["distribution"])
         self.trainer.load_state_dict(state["trainer"])
         self.leaderboard.load_state_dict(state["leaderboard"])

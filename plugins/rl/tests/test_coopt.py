@@ -80,3 +80,25 @@ def test_bad_parameters_raise_config_errors(tmp_path):
     ctx = make_ctx(tmp_path, {"trainer": {"name": "ppo", "n_stepz": 5}})
     with pytest.raises(ConfigError, match="n_steps"):
         ctx.make("trainer")
+
+
+def test_fresh_mode_controller_restarts_the_controller_once_and_still_learns_the_mode(tmp_path):
+    cfg = {"trainer": SMALL_PPO,
+           "distribution": {"name": "gmm", "lr": 0.2, "prune_every": 2000, "seed": 0}}
+    ctx = make_ctx(tmp_path, cfg)
+    algo = CoOptimization(total_steps=8_000, steps_per_iter=8 * 20, designs_per_iter=8,
+                          warmup_steps=800, mode_steps=3_200, fresh_mode_controller=True, eval_episodes=4)
+    algo.setup(ctx)
+    controllers = []
+    while not algo.finished:
+        phase = algo.phase()
+        algo.step(ctx)
+        controllers.append((phase, algo.trainer.controller))
+    mode_starts = [i for i, (phase, _) in enumerate(controllers) if phase == "mode"]
+    first = mode_starts[0]
+    # a new controller object exactly at the first mode iteration, and never again
+    assert controllers[first][1] is not controllers[first - 1][1]
+    assert all(controllers[i][1] is controllers[first][1] for i in mode_starts)
+    assert algo.state_dict()["controller_reset"] is True
+    res = algo.result(ctx)
+    assert res.best_score > algo.trainer.evaluate(ctx.space.default(), 4, seed=0)

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg as sla
+from scipy.linalg.lapack import dgesv as _gesv
 
 from coopt_core.errors import ConfigError
 from coopt_soft_fem.fem.contact import friction_schedule
@@ -64,6 +65,67 @@ def _pressure_terms(red, faces: np.ndarray, phi_c: np.ndarray, rest_c: np.ndarra
     return f0, k0, k1
 
 
+def _lu_solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a^-1 b`` by LAPACK ``gesv`` (as ``np.linalg.solve``, with less call overhead on small systems)."""
+    _, _, x, info = _gesv(a, b)
+    if info > 0:
+        raise np.linalg.LinAlgError("Singular matrix")
+    return x
+
+
+class _EdgeFrames:
+    """Current edge frames of the sampled elements of several groups, computed in one pass.
+
+    Every group's element edges land in one ``(12, N)`` buffer (``N`` = elements x parts over all
+    groups, component-major; each edge's 3 components stored twice so that cross products are
+    products of shifted row views), so the frame arithmetic is a fixed number of numpy calls for the
+    whole robot. The frames ``F`` (columns ``a``, ``d``, ``c``) come back per group as ``(ns, G, 9)``
+    with entry ``3 col + i`` = ``F[i, col]``.
+    """
+
+    def __init__(self, groups: list[_Group]) -> None:
+        sizes = [grp.ns * grp.G for grp in groups]
+        offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        n = int(offsets[-1])
+        self.groups = groups
+        self.edges = np.empty((12, n))
+        self.cross = np.empty((6, n))
+        self.norm = np.empty(n)
+        self.tmp = np.empty((3, n))
+        self.frames = np.empty((n, 9))
+        self.frames_t = self.frames.T  # (9, N) view: rows are frame entries
+        self.edge_out = [self.edges[:, o : o + s].reshape(12, grp.ns, grp.G)
+                         for grp, o, s in zip(groups, offsets, sizes)]
+        self.frame_out = [self.frames[o : o + s].reshape(grp.ns, grp.G, 9) for grp, o, s in zip(groups, offsets, sizes)]
+
+    def _normalise(self, v6: np.ndarray) -> None:
+        """Scale the duplicated 3-vectors ``v6 (6, N)`` to unit length in place."""
+        np.einsum("in,in->n", v6[:3], v6[:3], out=self.norm)
+        np.sqrt(self.norm, out=self.norm)
+        np.divide(v6, self.norm, out=v6)
+
+    def _cross(self, u6: np.ndarray, v6: np.ndarray, out: np.ndarray) -> None:
+        """``out (3, N) = u x v`` from duplicated vectors: ``u[P1] v[P2] - u[P2] v[P1]`` as row shifts."""
+        np.multiply(u6[1:4], v6[2:5], out=out)
+        np.multiply(u6[2:5], v6[1:4], out=self.tmp)
+        np.subtract(out, self.tmp, out=out)
+
+    def compute(self, qs: list[np.ndarray]) -> list[np.ndarray]:
+        """Frames ``(ns, G, 9)`` of every group at reduced coordinates ``qs[k] (G_k, m_k)``."""
+        for grp, q, out in zip(self.groups, qs, self.edge_out):
+            grp.q_aug[: grp.m] = q.T
+            np.matmul(grp.edge_rows, grp.q_aug, out=out)
+        a6, b6, c6, ft = self.edges[:6], self.edges[6:], self.cross, self.frames_t
+        self._normalise(a6)
+        self._cross(a6, b6, c6[:3])
+        c6[3:] = c6[:3]
+        self._normalise(c6)
+        ft[0:3] = a6[:3]
+        self._cross(c6, a6, ft[3:6])  # d = c x a
+        ft[6:9] = c6[:3]
+        return self.frame_out
+
+
 class _Group:
     """Parts sharing one mesh and reduction, simulated together (``G`` parts, ``m`` modes each)."""
 
@@ -85,6 +147,8 @@ class _Group:
         self.grav_r = np.einsum("nim,n,gi->gm", phi, mass, g_local, optimize=True)
         self._setup_elements(red, mesh, phi)
         self.regulator = np.array([p.regulator for p in parts])
+        self.reg_index = np.maximum(self.regulator, 0)
+        self.reg_on = (self.regulator >= 0).astype(float)
         faces = mesh.chamber_faces if np.any(self.regulator >= 0) else np.zeros((0, 3), dtype=np.int64)
         cn = np.unique(faces)
         remap = -np.ones(mesh.num_nodes, dtype=np.int64)
@@ -101,13 +165,20 @@ class _Group:
         self.phxy = np.ascontiguousarray(phi_s[:, :, :2, :])
         self.rest_sz = (np.einsum("gj,nj->gn", self.rot[:, 2, :], mesh.nodes[sn]) + self.trans[:, 2:3])
         self.gidx = np.arange(self.G)[:, None]
+        self.slots = np.arange(self.n_contact)
         self.mean_phi = phi.mean(axis=0)
         self.mean_rest = mesh.nodes.mean(axis=0)
         self.kel = None
         self.kpu = None
+        self._frames: _EdgeFrames | None = None
 
     def _setup_elements(self, red, mesh, phi: np.ndarray) -> None:
-        """Per sampled element: rotation-linear reduced rows ``P``, rest terms and edge rows."""
+        """Per sampled element: frame-linear reduced rows ``P`` (with the rest term as column ``m``)
+        and the edge rows.
+
+        ``Q_e = sqrt(w) S^T R^T Phi_e`` is linear in the rotation ``R = F F0^T`` and hence in the
+        current edge frame ``F``; the rest frame ``F0`` is folded into ``P`` here.
+        """
         el = np.asarray(red.elements)
         tets = mesh.tets[el]
         young = np.array([mat.young for mat in mesh.materials])[mesh.material[el]]
@@ -119,16 +190,22 @@ class _Group:
         sw = np.sqrt(np.asarray(red.weights, dtype=float))
         s4 = base.sqrt_stiffness.reshape(ns, 4, 3, 6)  # S[3a+k, r]
         phi_e = phi[tets]  # (ns, 4, 3, m)
-        # Q_e = sqrt(w) S^T Rt^T Phi_e = sum_ik R_ik P[e, 3i+k]; (Rt^T Phi)_a,k = sum_i R_ik Phi_a,i
+        # Q_e = sum_ik R_ik P[e, i, k]; (R^T Phi)_a,k = sum_i R_ik Phi_a,i; R_ik = sum_c F_ic F0_kc
         pk = np.matmul(s4.reshape(ns, 4, 18).transpose(0, 2, 1), phi_e.reshape(ns, 4, 3 * m))  # sum over a
         pk = pk.reshape(ns, 3, 6, 3, m).transpose(0, 3, 1, 2, 4) * sw[:, None, None, None, None]  # (e, i, k, r, m)
-        self.P = np.ascontiguousarray(pk.reshape(ns, 9, 6 * m))
-        self.PX = np.ascontiguousarray(np.einsum("e,eakr,eai->eikr", sw, s4, rest_e).reshape(ns, 9, 6))
+        px = np.einsum("e,eakr,eai->eikr", sw, s4, rest_e)  # rest term, (e, i, k, r)
+        f0 = base.rest_frame  # (e, k, c)
+        paug = np.empty((ns, 3, 3, 6, m + 1))  # (e, c, i, r, mode | rest)
+        paug[..., :m] = np.einsum("ekc,eikrm->ecirm", f0, pk)
+        paug[..., m] = np.einsum("ekc,eikr->ecir", f0, px)
+        self.P = np.ascontiguousarray(paug.reshape(ns, 9, 6 * (m + 1)))
         self.SX = np.einsum("e,eakr,eak->er", sw, s4, rest_e)
-        self.edge_rows_t = np.ascontiguousarray((phi_e[:, 1:3] - phi_e[:, :1]).reshape(ns * 6, m).T)
-        self.rest_edges = rest_e[:, 1:3] - rest_e[:, :1]  # (ns, 2, 3)
-        self.rest_frame_t = np.ascontiguousarray(base.rest_frame.transpose(0, 2, 1))
-        self._qbuf = np.empty((self.G, ns, 6 * m))
+        edges = np.empty((2, 2, 3, ns, m + 1))  # (edge, copy, component, element, mode | rest)
+        edges[..., :m] = (phi_e[:, 1:3] - phi_e[:, :1]).transpose(1, 2, 0, 3)[:, None]
+        edges[..., m] = (rest_e[:, 1:3] - rest_e[:, :1]).transpose(1, 2, 0)[:, None]
+        self.edge_rows = np.ascontiguousarray(edges.reshape(12, ns, m + 1))
+        self.q_aug = np.ones((m + 1, self.G))  # [q^T; 1]: the rest edges ride on the constant row
+        self._qbuf = np.empty((self.G, ns, 6, m + 1))
 
     def world_rows(self, g: int, node: int) -> tuple[np.ndarray, np.ndarray]:
         """``(rest position, basis rows (3, m))`` of a node of part ``g`` in the world frame."""
@@ -139,32 +216,43 @@ class _Group:
         local = self.rest + self.phi @ q
         return local @ self.rot[g].T + self.trans[g]
 
-    def rotations(self, q: np.ndarray) -> np.ndarray:
-        """Element rotations (edge frame now times rest frame transposed) as ``(ns, G, 9)``."""
-        e = (q @ self.edge_rows_t).reshape(self.G, self.ns, 2, 3) + self.rest_edges
-        a, b = e[:, :, 0], e[:, :, 1]
-        a = a / np.sqrt(np.einsum("gei,gei->ge", a, a))[:, :, None]
-        c = a[..., _P1] * b[..., _P2] - a[..., _P2] * b[..., _P1]
-        c = c / np.sqrt(np.einsum("gei,gei->ge", c, c))[:, :, None]
-        d = c[..., _P1] * a[..., _P2] - c[..., _P2] * a[..., _P1]
-        frame = np.stack([a, d, c], axis=3)  # (G, ns, 3 rows, 3 columns)
-        rot = np.matmul(frame, self.rest_frame_t)  # R = F F0^T
-        return rot.reshape(self.G, self.ns, 9).transpose(1, 0, 2)
+    def frames(self, q: np.ndarray) -> np.ndarray:
+        """Current edge frames ``(ns, G, 9)`` of the sampled elements (see :class:`_EdgeFrames`)."""
+        if self._frames is None:
+            self._frames = _EdgeFrames([self])
+        return self._frames.compute([q])[0]
 
-    def internal(self, q: np.ndarray, p_part: np.ndarray, refresh: bool):
-        """Elastic + pressure generalized forces ``(G, m)`` and tangents (refreshed if asked)."""
+    def pressures(self, p: np.ndarray) -> np.ndarray:
+        """Chamber pressure of each part from the regulator pressures ``p`` (0 without a regulator)."""
+        return p[self.reg_index] * self.reg_on
+
+    def internal(self, q: np.ndarray, p_part: np.ndarray, refresh: bool, frames: np.ndarray | None = None):
+        """Elastic + pressure generalized forces ``(G, m)`` and tangents (refreshed if asked).
+
+        Args:
+            q: Reduced coordinates ``(G, m)``.
+            p_part: Chamber pressure of each part ``(G,)``.
+            refresh: Recompute the tangents (else the last ones are returned).
+            frames: Edge frames at ``q`` from :class:`_EdgeFrames` (computed here if not given).
+
+        Returns:
+            ``(f (G, m), elastic tangent (G, m, m), pressure tangent (G, m, m) or None)``.
+        """
         G, ns, m = self.G, self.ns, self.m
-        rot = self.rotations(q)
-        # Q rows written straight into the (G, ns, 6m) layout: one (ns*6, m) matrix per part
-        np.matmul(rot, self.P, out=self._qbuf.transpose(1, 0, 2))
-        qg = self._qbuf.reshape(G, ns * 6, m)
-        qgt = qg.transpose(0, 2, 1)
-        cg = (np.matmul(rot, self.PX) - self.SX[:, None, :]).transpose(1, 0, 2).reshape(G, ns * 6, 1)
+        if frames is None:
+            frames = self.frames(q)
+        self.q_aug[:m] = q.T
+        # [Q | c] rows written straight into the (G, ns, 6, m + 1) layout: one (6 ns, m + 1) matrix per part
+        np.matmul(frames, self.P, out=self._qbuf.reshape(G, ns, -1).transpose(1, 0, 2))
+        self._qbuf[..., m] -= self.SX
+        qc = self._qbuf.reshape(G, ns * 6, m + 1)
+        qa = self.q_aug.T  # (G, m + 1): [q | 1]
         if refresh or self.kel is None:
-            self.kel = np.matmul(qgt, qg)
-            f = -(np.matmul(self.kel, q[:, :, None]) + np.matmul(qgt, cg))[:, :, 0]
+            kaug = np.matmul(qc.transpose(0, 2, 1), qc)  # [[Q^T Q, Q^T c], [c^T Q, c^T c]]
+            self.kel = kaug[:, :m, :m]
+            f = -np.matmul(kaug[:, :m, :], qa[:, :, None])[:, :, 0]
         else:
-            f = -np.matmul(qgt, np.matmul(qg, q[:, :, None]) + cg)[:, :, 0]
+            f = -np.matmul(qc[:, :, :m].transpose(0, 2, 1), np.matmul(qc, qa[:, :, None]))[:, :, 0]
         kp = None
         if self.has_pressure:
             know = self.kp0[None] + (q @ self.kp1).reshape(G, m, m)
@@ -180,31 +268,34 @@ class _Group:
 
         Returns:
             ``None`` if no node touches, else ``(force (G, m), Kz, Cz (G, m, m), friction)`` with
-            ``friction = (valid (G, k), xy rows (G, k, 2, m), fn (G, k), v0 (G, k, 2))``.
+            ``friction = (xy rows (G, 2k, m), fn (G, k), v0 (G, k, 2))``. ``Cz`` is ``None`` when it
+            is ``Kz * damping / stiffness`` (both are constant on the touching nodes). Rows past a
+            part's touching nodes are padding with zero normal force.
         """
         if not self.n_contact:
             return None
         z = self.rest_sz + np.matmul(self.phz, q[:, :, None])[:, :, 0]
         act = z < ctp.floor_z
-        kmax = int(act.sum(axis=1).max())
+        counts = np.count_nonzero(act, axis=1)
+        kmax = int(counts.max())
         if kmax == 0:
             return None
-        order = np.argsort(~act, axis=1, kind="stable")[:, :kmax]
-        valid = np.take_along_axis(act, order, axis=1)
+        if self.G == 1:
+            order = np.flatnonzero(act[0])[None]
+        else:
+            order = np.argsort(~act, axis=1, kind="stable")[:, :kmax]
+        valid = self.slots[:kmax] < counts[:, None]
         rz = self.phz[self.gidx, order]  # (G, k, m)
-        rxy = self.phxy[self.gidx, order]  # (G, k, 2, m)
-        gap = np.take_along_axis(z, order, axis=1) - ctp.floor_z
+        gap = z[self.gidx, order] - ctp.floor_z
         vz = np.matmul(rz, qd[:, :, None])[:, :, 0]
-        kz = np.where(valid, ctp.stiffness, 0.0)
-        cz = np.where(valid, ctp.damping, 0.0)
-        fn = -kz * gap
+        fn = np.where(valid, -ctp.stiffness * gap, 0.0)
         rzt = rz.transpose(0, 2, 1)
-        force = np.matmul(rzt, (fn - cz * vz)[:, :, None])[:, :, 0]
-        kmat = np.matmul(rzt, kz[:, :, None] * rz)
-        # kz and cz are both constant on the touching nodes
-        cmat = (kmat * (ctp.damping / ctp.stiffness) if ctp.stiffness > 0 else np.matmul(rzt, cz[:, :, None] * rz))
-        v0 = np.matmul(rxy.reshape(self.G, 2 * kmax, self.m), qd[:, :, None]).reshape(self.G, kmax, 2)
-        return force, kmat, cmat, (valid, rxy, fn, v0)
+        force = np.matmul(rzt, (fn - np.where(valid, ctp.damping * vz, 0.0))[:, :, None])[:, :, 0]
+        kmat = np.matmul(rzt, np.where(valid, ctp.stiffness, 0.0)[:, :, None] * rz)
+        cmat = None if ctp.stiffness > 0 else np.matmul(rzt, np.where(valid, ctp.damping, 0.0)[:, :, None] * rz)
+        rxy = self.phxy[self.gidx, order].reshape(self.G, 2 * kmax, self.m)
+        v0 = np.matmul(rxy, qd[:, :, None]).reshape(self.G, kmax, 2)
+        return force, kmat, cmat, (rxy, fn, v0)
 
 
 class ReducedModel(ModelBase):
@@ -254,6 +345,14 @@ class ReducedModel(ModelBase):
         k = prm.attach_stiffness
         self.k_att = k * j.T @ j
         self.f_att0 = -k * j.T @ d0
+        h = prm.dt
+        # per-part diagonal blocks of h^2 K_att go into the step blocks; the rest stays global
+        self.tie_blocks = [h * h * self.k_att[grp.idx[:, :, None], grp.idx[:, None, :]] for grp in self.groups]
+        self.tie_rest = h * h * self.k_att
+        for grp in self.groups:
+            self.tie_rest[grp.idx[:, :, None], grp.idx[:, None, :]] = 0.0
+        self.mass_damp = [h * prm.rayleigh_mass * grp.mass_r for grp in self.groups]  # h a M
+        self.frames = _EdgeFrames(self.groups)
         self._setup_arrow()
         self.reset()
 
@@ -268,8 +367,6 @@ class ReducedModel(ModelBase):
         h2 = self.scene.params.dt ** 2
         if self.arrow:
             li, di = self.groups[1].idx, self.groups[0].idx[0]
-            self.att_leg = h2 * self.k_att[li[:, :, None], li[:, None, :]]
-            self.att_disk = h2 * self.k_att[np.ix_(di, di)]
             cpl = h2 * self.k_att[li[:, :, None], di[None, None, :]]  # (G, m, md), rank <= 3 x ties
             # low-rank coupling U V^T (few ties per leg): fewer right-hand sides in the leg solves
             u, sv, vt = np.linalg.svd(cpl, full_matrices=False)
@@ -279,22 +376,26 @@ class ReducedModel(ModelBase):
             self.cpl_ut = np.ascontiguousarray(self.cpl_u.transpose(0, 2, 1))
             self.cpl_v = np.ascontiguousarray(vt[:, :r, :].transpose(0, 2, 1))  # (G, md, r)
             self.cpl_vt = np.ascontiguousarray(vt[:, :r, :])
+            self._leg_rhs = np.concatenate([self.cpl_u, np.zeros(self.cpl_u.shape[:2] + (1,))], axis=2)
+            self._leg_sol = np.empty_like(self._leg_rhs)
 
     def _solve(self, blocks: list[np.ndarray], rhs: list[np.ndarray]) -> list[np.ndarray]:
-        """Solve the step system given per-group diagonal blocks (ties excluded) and right sides."""
+        """Solve the step system given per-group diagonal blocks (with their tie terms) and right sides."""
         if self.arrow:
             (dblk,), lblk = blocks[0], blocks[1]
             r = self.cpl_u.shape[2]
-            y = np.linalg.solve(lblk + self.att_leg, np.concatenate([self.cpl_u, rhs[1][:, :, None]], axis=2))
+            b, y = self._leg_rhs, self._leg_sol
+            b[:, :, r] = rhs[1]
+            for g in range(len(lblk)):
+                y[g] = _lu_solve(lblk[g], b[g])
             vuy = np.matmul(self.cpl_v, np.matmul(self.cpl_ut, y))  # B^T L^-1 [U | r] with B = U V^T
-            s = dblk + self.att_disk - np.matmul(vuy[:, :, :r], self.cpl_vt).sum(axis=0)
-            xd = np.linalg.solve(s, rhs[0][0] - vuy[:, :, r].sum(axis=0))
+            s = dblk - np.matmul(vuy[:, :, :r], self.cpl_vt).sum(axis=0)
+            xd = _lu_solve(s, rhs[0][0] - vuy[:, :, r].sum(axis=0))
             return [xd[None], y[:, :, r] - np.matmul(y[:, :, :r], np.matmul(self.cpl_vt, xd)[:, :, None])[:, :, 0]]
-        h2 = self.scene.params.dt ** 2
-        a = h2 * self.k_att
+        a = self.tie_rest.copy()
         bvec = np.zeros(self.size)
         for grp, blk, r in zip(self.groups, blocks, rhs):
-            a[grp.idx[:, :, None], grp.idx[:, None, :]] += blk
+            a[grp.idx[:, :, None], grp.idx[:, None, :]] = blk
             bvec[grp.idx] = r
         x = sla.solve(a, bvec, assume_a="sym", check_finite=False)
         return [x[grp.idx] for grp in self.groups]
@@ -325,66 +426,39 @@ class ReducedModel(ModelBase):
 
     def _step(self, p: np.ndarray) -> tuple[bool, str]:
         prm = self.scene.params
-        h, a, b = prm.dt, prm.rayleigh_mass, prm.rayleigh_stiffness
+        h, b = prm.dt, prm.rayleigh_stiffness
         refresh = self._steps % max(1, prm.tangent_every) == 0
         ctp = prm.contact
+        qs = [self.q[grp.idx] for grp in self.groups]
+        qds = [self.qd[grp.idx] for grp in self.groups]
+        frames = self.frames.compute(qs)
         # ties: h (f_att0 - K_att q) - h^2 K_att qd, spread onto the groups
         r_att = h * (self.f_att0 - self.k_att @ (self.q + h * self.qd))
-        blocks, rhs, qds, fric = [], [], [], []
+        blocks, rhs, fric = [], [], []
         for gi, grp in enumerate(self.groups):
-            q, qd = self.q[grp.idx], self.qd[grp.idx]
-            qds.append(qd)
-            p_part = np.where(grp.regulator >= 0, p[np.maximum(grp.regulator, 0)], 0.0)
-            f, kel, kp = grp.internal(q, p_part, refresh)
-            f = f + grp.grav_r
-            kmat = kel if kp is None else kel + kp
-            damp = a * grp.mass_r + b * kel
+            q, qd = qs[gi], qds[gi]
+            f, kel, kp = grp.internal(q, grp.pressures(p) if grp.has_pressure else None, refresh, frames[gi])
+            f += grp.grav_r
+            dh = (h * b + h * h) * kel + self.mass_damp[gi]  # h D + h^2 K of this group
+            if kp is not None:
+                dh += h * h * kp
             con = grp.contact(q, qd, ctp)
             if con is not None:
                 fc, kz, cz, fr = con
-                f = f + fc
-                kmat = kmat + kz
-                damp = damp + cz
+                f += fc
+                dh += (h * h + h * ctp.damping / ctp.stiffness) * kz if cz is None else h * h * kz + h * cz
                 fric.append((gi, *fr))
-            kv = np.matmul(kmat, qd[:, :, None])[:, :, 0]
-            dv = np.matmul(damp, qd[:, :, None])[:, :, 0]
-            rhs.append(h * (f - dv) - h * h * kv + r_att[grp.idx])
-            blocks.append(grp.mass_r + h * damp + h * h * kmat)
+            blocks.append(grp.mass_r + self.tie_blocks[gi] + dh)
+            rhs.append(h * f - np.matmul(dh, qd[:, :, None])[:, :, 0] + r_att[grp.idx])
         self._steps += 1
         dq = self._solve(blocks, rhs)
         if fric:
-            # padded rows (valid False) have f_n = 0, hence zero friction coefficient throughout
-            fn = np.concatenate([fr[3].ravel() for fr in fric])
-            sizes = [fr[3].size for fr in fric]
-
-            def slip(dq: list[np.ndarray]) -> np.ndarray:
-                u = [fr[4] + np.matmul(fr[2].reshape(fr[2].shape[0], -1, fr[2].shape[3]),
-                                       dq[fr[0]][:, :, None]).reshape(fr[4].shape) for fr in fric]
-                u = np.concatenate([x.reshape(-1, 2) for x in u]) if len(u) > 1 else u[0].reshape(-1, 2)
-                return np.sqrt(np.einsum("ni,ni->n", u, u))
-
-            def solve_with(coef: np.ndarray, final: bool = False) -> np.ndarray | None:
-                blk, rr = list(blocks), list(rhs)
-                start = 0
-                for (gi, v, rxy, _, _), size in zip(fric, sizes):
-                    c = coef[start : start + size].reshape(v.shape)
-                    start += size
-                    rows = rxy.reshape(v.shape[0], -1, rxy.shape[3])  # (G, 2k, m)
-                    ct = h * np.matmul(rows.transpose(0, 2, 1), np.repeat(c, 2, axis=1)[:, :, None] * rows)
-                    blk[gi] = blk[gi] + ct
-                    rr[gi] = rr[gi] - np.matmul(ct, qds[gi][:, :, None])[:, :, 0]
-                self._dq = self._solve(blk, rr)
-                return None if final else slip(self._dq)
-
-            free = slip(dq)
-            coef = friction_schedule(solve_with, free, fn, h, ctp)
-            solve_with(coef, final=True)
-            dq = self._dq
+            dq = self._with_friction(blocks, rhs, qds, fric, dq)
         qd_new = self.qd.copy()
         for grp, d in zip(self.groups, dq):
             qd_new[grp.idx] += d
         q_new = self.q + h * qd_new
-        if not (np.all(np.isfinite(q_new)) and np.all(np.isfinite(qd_new))):
+        if not (np.isfinite(q_new).all() and np.isfinite(qd_new).all()):
             return False, "non-finite state"
         speed = 0.0
         for grp in self.groups:
@@ -392,9 +466,39 @@ class ReducedModel(ModelBase):
                 continue
             qdg = qd_new[grp.idx]
             # exact check only when the cheap bound max_n |Phi_n| |qd| cannot rule it out
-            if grp.row_norm * float(np.sqrt(np.max(np.einsum("gm,gm->g", qdg, qdg)))) > prm.max_speed:
-                speed = max(speed, float(np.max(np.abs(np.matmul(grp.phi_s2, qdg[:, :, None])))))
+            if grp.row_norm * float(np.sqrt(np.einsum("gm,gm->g", qdg, qdg).max())) > prm.max_speed:
+                speed = max(speed, float(np.abs(np.matmul(grp.phi_s2, qdg[:, :, None])).max()))
         if speed > prm.max_speed:
             return False, f"node speed {speed:.3g} mm/s exceeds max_speed {prm.max_speed:g}"
         self.q, self.qd = q_new, qd_new
         return True, ""
+
+    def _with_friction(self, blocks: list[np.ndarray], rhs: list[np.ndarray], qds: list[np.ndarray],
+                       fric: list[tuple], dq: list[np.ndarray]) -> list[np.ndarray]:
+        """The step's velocity change with implicit friction (:func:`friction_schedule`), from the
+        frictionless solution ``dq``; ``fric`` holds ``(group, xy rows, f_n, v0)`` of the touching nodes.
+
+        Padded rows have ``f_n = 0``, hence a zero friction coefficient throughout.
+        """
+        h, ctp = self.scene.params.dt, self.scene.params.contact
+        fn = np.concatenate([fr[2].ravel() for fr in fric]) if len(fric) > 1 else fric[0][2].ravel()
+
+        def slip(dq: list[np.ndarray]) -> np.ndarray:
+            u = [(v0 + np.matmul(rxy, dq[gi][:, :, None]).reshape(v0.shape)).reshape(-1, 2) for gi, rxy, _, v0 in fric]
+            u = np.concatenate(u) if len(u) > 1 else u[0]
+            return np.sqrt(np.einsum("ni,ni->n", u, u))
+
+        def solve(coef: np.ndarray) -> list[np.ndarray]:
+            blk, rr = list(blocks), list(rhs)
+            start = 0
+            for gi, rxy, fn_g, _ in fric:
+                c = h * coef[start : start + fn_g.size].reshape(fn_g.shape)
+                start += fn_g.size
+                cr = (c[:, :, None, None] * rxy.reshape(c.shape + (2, -1))).reshape(rxy.shape)
+                ct = np.matmul(rxy.transpose(0, 2, 1), cr)  # h sum_n c_n (x_n x_n^T + y_n y_n^T)
+                blk[gi] = blk[gi] + ct
+                rr[gi] = rr[gi] - np.matmul(ct, qds[gi][:, :, None])[:, :, 0]
+            return self._solve(blk, rr)
+
+        coef = friction_schedule(lambda c: slip(solve(c)), slip(dq), fn, h, ctp)
+        return solve(coef)

@@ -7,15 +7,16 @@ gravity, floor contact and ties use the rotated bases. The same linearised impli
 :class:`~coopt_soft_fem.fem.model.FullModel` is Galerkin-projected.
 
 Cost scales with sampled elements x modes, never with the mesh: per sampled element the reduced
-rows of ``sqrt(w) S^T R^T Phi_e`` (``S S^T = K_e``) are an exact linear function of its rotation's
-9 entries, precomputed once (:class:`_Group`), so one batched product gives them each step; the
-elastic force is ``-Q^T (Q q + c)`` and the tangent ``Q^T Q``. Pressure forces are exactly quadratic
-in ``q`` (the chamber volume is cubic), so they come from precomputed reduced tensors too. Contact
-works on the compressed rows of the nodes touching the floor only. The system matrix is kept as
-per-part blocks; when every tie joins part 0 (the disk) to another part it is arrow-shaped and
-solved by batched block elimination. Tangents of elastic and pressure forces are refreshed every
-``params.tangent_every`` steps. The precomputed element rows take ``54 m`` floats per sampled element
-(``m`` modes): trivial for real reductions, large for :meth:`PartReduction.identity` of a big mesh.
+rows ``Q_e = sqrt(w) S^T R^T Phi_e`` (``S S^T = K_e``) are ``T_e Phi_e`` with ``T_e`` (6 x 12) linear
+in the element's current edge frame (:class:`_Group`); the edge frames of all groups are computed in
+one pass (:class:`_EdgeFrames`). The elastic force is ``-Q^T (Q q + c)`` and the tangent ``Q^T Q``,
+both from one product ``[Q | c]^T [Q | c]``. Pressure forces are exactly quadratic in ``q`` (the
+chamber volume is cubic), so they come from precomputed reduced tensors too. Contact works on the
+compressed rows of the nodes touching the floor only. The system matrix is kept as per-part blocks;
+when every tie joins part 0 (the disk) to another part it is arrow-shaped and solved by block
+elimination. Tangents of elastic and pressure forces are refreshed every ``params.tangent_every``
+steps. The precomputed element rows take ``24 m`` floats per sampled element (``m`` modes, edge and
+basis rows): trivial for real reductions, large for :meth:`PartReduction.identity` of a big mesh.
 """
 
 from __future__ import annotations
@@ -173,11 +174,12 @@ class _Group:
         self._frames: _EdgeFrames | None = None
 
     def _setup_elements(self, red, mesh, phi: np.ndarray) -> None:
-        """Per sampled element: frame-linear reduced rows ``P`` (with the rest term as column ``m``)
-        and the edge rows.
+        """Per sampled element: the frame-linear stiffness factor, basis rows and edge rows.
 
-        ``Q_e = sqrt(w) S^T R^T Phi_e`` is linear in the rotation ``R = F F0^T`` and hence in the
-        current edge frame ``F``; the rest frame ``F0`` is folded into ``P`` here.
+        ``Q_e = sqrt(w) S^T R^T Phi_e`` with ``R = F F0^T`` (current and rest edge frames) is
+        ``T_e [Phi_e]`` where ``T_e = sqrt(w) S^T (I_4 x R^T)``, a ``(6, 12)`` matrix linear in ``F``:
+        ``T_e[r, (a, i)] = sum_c S'_e[r, a, c] F_ic``, ``S'_e = sqrt(w) S^T F0`` precomputed. The rest
+        positions ride along as basis column ``m`` (``c_e = T_e X_e - sqrt(w) S^T X_e``).
         """
         el = np.asarray(red.elements)
         tets = mesh.tets[el]
@@ -190,15 +192,9 @@ class _Group:
         sw = np.sqrt(np.asarray(red.weights, dtype=float))
         s4 = base.sqrt_stiffness.reshape(ns, 4, 3, 6)  # S[3a+k, r]
         phi_e = phi[tets]  # (ns, 4, 3, m)
-        # Q_e = sum_ik R_ik P[e, i, k]; (R^T Phi)_a,k = sum_i R_ik Phi_a,i; R_ik = sum_c F_ic F0_kc
-        pk = np.matmul(s4.reshape(ns, 4, 18).transpose(0, 2, 1), phi_e.reshape(ns, 4, 3 * m))  # sum over a
-        pk = pk.reshape(ns, 3, 6, 3, m).transpose(0, 3, 1, 2, 4) * sw[:, None, None, None, None]  # (e, i, k, r, m)
-        px = np.einsum("e,eakr,eai->eikr", sw, s4, rest_e)  # rest term, (e, i, k, r)
-        f0 = base.rest_frame  # (e, k, c)
-        paug = np.empty((ns, 3, 3, 6, m + 1))  # (e, c, i, r, mode | rest)
-        paug[..., :m] = np.einsum("ekc,eikrm->ecirm", f0, pk)
-        paug[..., m] = np.einsum("ekc,eikr->ecir", f0, px)
-        self.P = np.ascontiguousarray(paug.reshape(ns, 9, 6 * (m + 1)))
+        sf = np.einsum("e,eakr,ekc->erac", sw, s4, base.rest_frame)  # S'[e, r, a, c]
+        self.sf = np.ascontiguousarray(sf.reshape(ns, 1, 24, 3))
+        self.rows_e = np.ascontiguousarray(np.concatenate([phi_e, rest_e[..., None]], axis=3).reshape(ns, 1, 12, m + 1))
         self.SX = np.einsum("e,eakr,eak->er", sw, s4, rest_e)
         edges = np.empty((2, 2, 3, ns, m + 1))  # (edge, copy, component, element, mode | rest)
         edges[..., :m] = (phi_e[:, 1:3] - phi_e[:, :1]).transpose(1, 2, 0, 3)[:, None]
@@ -243,7 +239,8 @@ class _Group:
             frames = self.frames(q)
         self.q_aug[:m] = q.T
         # [Q | c] rows written straight into the (G, ns, 6, m + 1) layout: one (6 ns, m + 1) matrix per part
-        np.matmul(frames, self.P, out=self._qbuf.reshape(G, ns, -1).transpose(1, 0, 2))
+        t = np.matmul(self.sf, frames.reshape(ns, G, 3, 3)).reshape(ns, G, 6, 12)  # frames hold F^T
+        np.matmul(t, self.rows_e, out=self._qbuf.transpose(1, 0, 2, 3))
         self._qbuf[..., m] -= self.SX
         qc = self._qbuf.reshape(G, ns * 6, m + 1)
         qa = self.q_aug.T  # (G, m + 1): [q | 1]

@@ -84,12 +84,13 @@ def implicit_slip_speed(free_speed: np.ndarray, beta: np.ndarray, fn: np.ndarray
     eps2 = params.slip_velocity**2
     tol = 1e-13 * (free + params.slip_velocity)
     u = np.maximum(free - k, 0.0)
+    k_eps2 = k * eps2
     for _ in range(60):
         s2 = u * u + eps2
         s = np.sqrt(s2)
-        step = (free - u - k * u / s) / (1.0 + k * eps2 / (s2 * s))
+        step = (free - u - k * u / s) / (1.0 + k_eps2 / (s2 * s))
         u = np.minimum(u + step, free)
-        if not np.any(step > tol):
+        if not (step > tol).any():
             break
     return u
 

@@ -77,53 +77,52 @@ def _lu_solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 class _EdgeFrames:
     """Current edge frames of the sampled elements of several groups, computed in one pass.
 
-    Every group's element edges land in one ``(12, N)`` buffer (``N`` = elements x parts over all
-    groups, component-major; each edge's 3 components stored twice so that cross products are
-    products of shifted row views), so the frame arithmetic is a fixed number of numpy calls for the
-    whole robot. The frames ``F`` (columns ``a``, ``d``, ``c``) come back per group as ``(ns, G, 9)``
-    with entry ``3 col + i`` = ``F[i, col]``.
+    Every group's element edges land in one ``(N, 12)`` buffer (``N`` = parts x elements over all
+    groups; each edge's 3 components stored twice so that cross products are products of shifted
+    column views), one matrix product per group, so the frame arithmetic is a fixed number of numpy
+    calls for the whole robot. The frames ``F`` (columns ``a``, ``d``, ``c``) come back per group as
+    ``(G, ns, 3, 3)`` holding ``F^T``.
     """
 
     def __init__(self, groups: list[_Group]) -> None:
-        sizes = [grp.ns * grp.G for grp in groups]
+        sizes = [grp.G * grp.ns for grp in groups]
         offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
         n = int(offsets[-1])
         self.groups = groups
-        self.edges = np.empty((12, n))
-        self.cross = np.empty((6, n))
-        self.norm = np.empty(n)
-        self.tmp = np.empty((3, n))
+        self.edges = np.empty((n, 12))
+        self.cross = np.empty((n, 6))
+        self.norm = np.empty((n, 1))
+        self.tmp = np.empty((n, 3))
         self.frames = np.empty((n, 9))
-        self.frames_t = self.frames.T  # (9, N) view: rows are frame entries
-        self.edge_out = [self.edges[:, o : o + s].reshape(12, grp.ns, grp.G)
-                         for grp, o, s in zip(groups, offsets, sizes)]
-        self.frame_out = [self.frames[o : o + s].reshape(grp.ns, grp.G, 9) for grp, o, s in zip(groups, offsets, sizes)]
+        spans = list(zip(groups, offsets, sizes))
+        self.edge_out = [self.edges[o : o + s].reshape(grp.G, -1) for grp, o, s in spans]
+        self.frame_out = [self.frames[o : o + s].reshape(grp.G, grp.ns, 3, 3) for grp, o, s in spans]
 
     def _normalise(self, v6: np.ndarray) -> None:
-        """Scale the duplicated 3-vectors ``v6 (6, N)`` to unit length in place."""
-        np.einsum("in,in->n", v6[:3], v6[:3], out=self.norm)
+        """Scale the duplicated 3-vectors ``v6 (N, 6)`` to unit length in place."""
+        np.einsum("ni,ni->n", v6[:, :3], v6[:, :3], out=self.norm[:, 0])
         np.sqrt(self.norm, out=self.norm)
         np.divide(v6, self.norm, out=v6)
 
     def _cross(self, u6: np.ndarray, v6: np.ndarray, out: np.ndarray) -> None:
-        """``out (3, N) = u x v`` from duplicated vectors: ``u[P1] v[P2] - u[P2] v[P1]`` as row shifts."""
-        np.multiply(u6[1:4], v6[2:5], out=out)
-        np.multiply(u6[2:5], v6[1:4], out=self.tmp)
+        """``out (N, 3) = u x v`` from duplicated vectors: ``u[P1] v[P2] - u[P2] v[P1]`` as column shifts."""
+        np.multiply(u6[:, 1:4], v6[:, 2:5], out=out)
+        np.multiply(u6[:, 2:5], v6[:, 1:4], out=self.tmp)
         np.subtract(out, self.tmp, out=out)
 
     def compute(self, qs: list[np.ndarray]) -> list[np.ndarray]:
-        """Frames ``(ns, G, 9)`` of every group at reduced coordinates ``qs[k] (G_k, m_k)``."""
+        """Frames ``F^T (G, ns, 3, 3)`` of every group at reduced coordinates ``qs[k] (G_k, m_k)``."""
         for grp, q, out in zip(self.groups, qs, self.edge_out):
-            grp.q_aug[: grp.m] = q.T
-            np.matmul(grp.edge_rows, grp.q_aug, out=out)
-        a6, b6, c6, ft = self.edges[:6], self.edges[6:], self.cross, self.frames_t
+            grp.q_aug[:, : grp.m] = q
+            np.matmul(grp.q_aug, grp.edge_rows, out=out)
+        a6, b6, c6, ft = self.edges[:, :6], self.edges[:, 6:], self.cross, self.frames
         self._normalise(a6)
-        self._cross(a6, b6, c6[:3])
-        c6[3:] = c6[:3]
+        self._cross(a6, b6, c6[:, :3])
+        c6[:, 3:] = c6[:, :3]
         self._normalise(c6)
-        ft[0:3] = a6[:3]
-        self._cross(c6, a6, ft[3:6])  # d = c x a
-        ft[6:9] = c6[:3]
+        ft[:, 0:3] = a6[:, :3]
+        self._cross(c6, a6, ft[:, 3:6])  # d = c x a
+        ft[:, 6:9] = c6[:, :3]
         return self.frame_out
 
 
@@ -193,14 +192,14 @@ class _Group:
         s4 = base.sqrt_stiffness.reshape(ns, 4, 3, 6)  # S[3a+k, r]
         phi_e = phi[tets]  # (ns, 4, 3, m)
         sf = np.einsum("e,eakr,ekc->erac", sw, s4, base.rest_frame)  # S'[e, r, a, c]
-        self.sf = np.ascontiguousarray(sf.reshape(ns, 1, 24, 3))
-        self.rows_e = np.ascontiguousarray(np.concatenate([phi_e, rest_e[..., None]], axis=3).reshape(ns, 1, 12, m + 1))
+        self.sf = np.ascontiguousarray(sf.reshape(ns, 24, 3))
+        self.rows_e = np.ascontiguousarray(np.concatenate([phi_e, rest_e[..., None]], axis=3).reshape(ns, 12, m + 1))
         self.SX = np.einsum("e,eakr,eak->er", sw, s4, rest_e)
-        edges = np.empty((2, 2, 3, ns, m + 1))  # (edge, copy, component, element, mode | rest)
-        edges[..., :m] = (phi_e[:, 1:3] - phi_e[:, :1]).transpose(1, 2, 0, 3)[:, None]
-        edges[..., m] = (rest_e[:, 1:3] - rest_e[:, :1]).transpose(1, 2, 0)[:, None]
-        self.edge_rows = np.ascontiguousarray(edges.reshape(12, ns, m + 1))
-        self.q_aug = np.ones((m + 1, self.G))  # [q^T; 1]: the rest edges ride on the constant row
+        edges = np.empty((m + 1, ns, 2, 2, 3))  # (mode | rest, element, edge, copy, component)
+        edges[:m] = (phi_e[:, 1:3] - phi_e[:, :1]).transpose(3, 0, 1, 2)[:, :, :, None]
+        edges[m] = (rest_e[:, 1:3] - rest_e[:, :1])[:, :, None]
+        self.edge_rows = np.ascontiguousarray(edges.reshape(m + 1, ns * 12))
+        self.q_aug = np.ones((self.G, m + 1))  # [q | 1]: the rest edges ride on the constant column
         self._qbuf = np.empty((self.G, ns, 6, m + 1))
 
     def world_rows(self, g: int, node: int) -> tuple[np.ndarray, np.ndarray]:
@@ -213,7 +212,7 @@ class _Group:
         return local @ self.rot[g].T + self.trans[g]
 
     def frames(self, q: np.ndarray) -> np.ndarray:
-        """Current edge frames ``(ns, G, 9)`` of the sampled elements (see :class:`_EdgeFrames`)."""
+        """Current edge frames ``F^T (G, ns, 3, 3)`` of the sampled elements (see :class:`_EdgeFrames`)."""
         if self._frames is None:
             self._frames = _EdgeFrames([self])
         return self._frames.compute([q])[0]
@@ -237,13 +236,13 @@ class _Group:
         G, ns, m = self.G, self.ns, self.m
         if frames is None:
             frames = self.frames(q)
-        self.q_aug[:m] = q.T
-        # [Q | c] rows written straight into the (G, ns, 6, m + 1) layout: one (6 ns, m + 1) matrix per part
-        t = np.matmul(self.sf, frames.reshape(ns, G, 3, 3)).reshape(ns, G, 6, 12)  # frames hold F^T
-        np.matmul(t, self.rows_e, out=self._qbuf.transpose(1, 0, 2, 3))
+        self.q_aug[:, :m] = q
+        t = np.matmul(self.sf, frames).reshape(G, ns, 6, 12)  # T_e[r, (a, i)] = sum_c S'_e[r, a, c] F_ic
+        # [Q | c] rows straight into the (G, ns, 6, m + 1) layout: one (6 ns, m + 1) matrix per part
+        np.matmul(t, self.rows_e, out=self._qbuf)
         self._qbuf[..., m] -= self.SX
         qc = self._qbuf.reshape(G, ns * 6, m + 1)
-        qa = self.q_aug.T  # (G, m + 1): [q | 1]
+        qa = self.q_aug  # (G, m + 1): [q | 1]
         if refresh or self.kel is None:
             kaug = np.matmul(qc.transpose(0, 2, 1), qc)  # [[Q^T Q, Q^T c], [c^T Q, c^T c]]
             self.kel = kaug[:, :m, :m]
@@ -271,9 +270,10 @@ class _Group:
         """
         if not self.n_contact:
             return None
-        z = self.rest_sz + np.matmul(self.phz, q[:, :, None])[:, :, 0]
+        zv = np.matmul(self.phz, np.stack([q, qd], axis=2))  # (G, n, 2): height change, vertical speed
+        z = zv[:, :, 0] + self.rest_sz
         act = z < ctp.floor_z
-        counts = np.count_nonzero(act, axis=1)
+        counts = act.sum(axis=1)
         kmax = int(counts.max())
         if kmax == 0:
             return None
@@ -284,7 +284,7 @@ class _Group:
         valid = self.slots[:kmax] < counts[:, None]
         rz = self.phz[self.gidx, order]  # (G, k, m)
         gap = z[self.gidx, order] - ctp.floor_z
-        vz = np.matmul(rz, qd[:, :, None])[:, :, 0]
+        vz = zv[self.gidx, order, 1]
         fn = np.where(valid, -ctp.stiffness * gap, 0.0)
         rzt = rz.transpose(0, 2, 1)
         force = np.matmul(rzt, (fn - np.where(valid, ctp.damping * vz, 0.0))[:, :, None])[:, :, 0]
@@ -370,8 +370,7 @@ class ReducedModel(ModelBase):
             tol = 1e-12 * max(float(sv.max()), 1e-300) if sv.size else 0.0
             r = max(1, int((sv > tol).sum(axis=1).max())) if sv.size else 1
             self.cpl_u = np.ascontiguousarray(u[:, :, :r] * sv[:, None, :r])
-            self.cpl_ut = np.ascontiguousarray(self.cpl_u.transpose(0, 2, 1))
-            self.cpl_v = np.ascontiguousarray(vt[:, :r, :].transpose(0, 2, 1))  # (G, md, r)
+            self.cpl_t = np.ascontiguousarray(cpl.transpose(0, 2, 1))  # B^T = V U^T, (G, md, m)
             self.cpl_vt = np.ascontiguousarray(vt[:, :r, :])
             self._leg_rhs = np.concatenate([self.cpl_u, np.zeros(self.cpl_u.shape[:2] + (1,))], axis=2)
             self._leg_sol = np.empty_like(self._leg_rhs)
@@ -385,7 +384,7 @@ class ReducedModel(ModelBase):
             b[:, :, r] = rhs[1]
             for g in range(len(lblk)):
                 y[g] = _lu_solve(lblk[g], b[g])
-            vuy = np.matmul(self.cpl_v, np.matmul(self.cpl_ut, y))  # B^T L^-1 [U | r] with B = U V^T
+            vuy = np.matmul(self.cpl_t, y)  # B^T L^-1 [U | r] with B = U V^T
             s = dblk - np.matmul(vuy[:, :, :r], self.cpl_vt).sum(axis=0)
             xd = _lu_solve(s, rhs[0][0] - vuy[:, :, r].sum(axis=0))
             return [xd[None], y[:, :, r] - np.matmul(y[:, :, :r], np.matmul(self.cpl_vt, xd)[:, :, None])[:, :, 0]]

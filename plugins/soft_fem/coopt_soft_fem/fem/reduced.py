@@ -166,6 +166,7 @@ class _Group:
         self.rest_sz = (np.einsum("gj,nj->gn", self.rot[:, 2, :], mesh.nodes[sn]) + self.trans[:, 2:3])
         self.gidx = np.arange(self.G)[:, None]
         self.slots = np.arange(self.n_contact)
+        self._qq = np.empty((self.G, m, 2))
         self.mean_phi = phi.mean(axis=0)
         self.mean_rest = mesh.nodes.mean(axis=0)
         self.kel = None
@@ -270,26 +271,27 @@ class _Group:
         """
         if not self.n_contact:
             return None
-        zv = np.matmul(self.phz, np.stack([q, qd], axis=2))  # (G, n, 2): height change, vertical speed
-        z = zv[:, :, 0] + self.rest_sz
-        act = z < ctp.floor_z
+        qq = self._qq
+        qq[:, :, 0], qq[:, :, 1] = q, qd
+        zv = np.matmul(self.phz, qq)  # (G, n, 2): height, vertical speed
+        zv[:, :, 0] += self.rest_sz
+        act = zv[:, :, 0] < ctp.floor_z
         counts = act.sum(axis=1)
         kmax = int(counts.max())
         if kmax == 0:
             return None
         if self.G == 1:
             order = np.flatnonzero(act[0])[None]
-        else:
+            rz = self.phz[self.gidx, order]  # (G, k, m)
+        else:  # touching nodes first, padded to the most in any part; padding rows zeroed
             order = np.argsort(~act, axis=1, kind="stable")[:, :kmax]
-        valid = self.slots[:kmax] < counts[:, None]
-        rz = self.phz[self.gidx, order]  # (G, k, m)
-        gap = z[self.gidx, order] - ctp.floor_z
-        vz = zv[self.gidx, order, 1]
-        fn = np.where(valid, -ctp.stiffness * gap, 0.0)
+            rz = self.phz[self.gidx, order] * (self.slots[:kmax] < counts[:, None])[:, :, None]
+        zk = zv[self.gidx, order]
+        fn = np.maximum(-ctp.stiffness * (zk[:, :, 0] - ctp.floor_z), 0.0)  # 0 on padding (gap >= 0)
         rzt = rz.transpose(0, 2, 1)
-        force = np.matmul(rzt, (fn - np.where(valid, ctp.damping * vz, 0.0))[:, :, None])[:, :, 0]
-        kmat = np.matmul(rzt, np.where(valid, ctp.stiffness, 0.0)[:, :, None] * rz)
-        cmat = None if ctp.stiffness > 0 else np.matmul(rzt, np.where(valid, ctp.damping, 0.0)[:, :, None] * rz)
+        force = np.matmul(rzt, (fn - ctp.damping * zk[:, :, 1])[:, :, None])[:, :, 0]
+        kmat = np.matmul(rzt, ctp.stiffness * rz)
+        cmat = None if ctp.stiffness > 0 else np.matmul(rzt, ctp.damping * rz)
         rxy = self.phxy[self.gidx, order].reshape(self.G, 2 * kmax, self.m)
         v0 = np.matmul(rxy, qd[:, :, None]).reshape(self.G, kmax, 2)
         return force, kmat, cmat, (rxy, fn, v0)
@@ -349,6 +351,11 @@ class ReducedModel(ModelBase):
         for grp in self.groups:
             self.tie_rest[grp.idx[:, :, None], grp.idx[:, None, :]] = 0.0
         self.mass_damp = [h * prm.rayleigh_mass * grp.mass_r for grp in self.groups]  # h a M
+        self.base_blocks = [grp.mass_r + tie for grp, tie in zip(self.groups, self.tie_blocks)]
+        self.f_ext0 = self.f_att0.copy()
+        for grp in self.groups:
+            self.f_ext0[grp.idx] += grp.grav_r
+        self.row_norm = max(grp.row_norm for grp in self.groups)
         self.frames = _EdgeFrames(self.groups)
         self._setup_arrow()
         self.reset()
@@ -428,13 +435,12 @@ class ReducedModel(ModelBase):
         qs = [self.q[grp.idx] for grp in self.groups]
         qds = [self.qd[grp.idx] for grp in self.groups]
         frames = self.frames.compute(qs)
-        # ties: h (f_att0 - K_att q) - h^2 K_att qd, spread onto the groups
-        r_att = h * (self.f_att0 - self.k_att @ (self.q + h * self.qd))
+        # gravity and ties: h (f_g + f_att0 - K_att q) - h^2 K_att qd, spread onto the groups
+        r_ext = h * (self.f_ext0 - self.k_att @ (self.q + h * self.qd))
         blocks, rhs, fric = [], [], []
         for gi, grp in enumerate(self.groups):
             q, qd = qs[gi], qds[gi]
             f, kel, kp = grp.internal(q, grp.pressures(p) if grp.has_pressure else None, refresh, frames[gi])
-            f += grp.grav_r
             dh = (h * b + h * h) * kel + self.mass_damp[gi]  # h D + h^2 K of this group
             if kp is not None:
                 dh += h * h * kp
@@ -444,8 +450,8 @@ class ReducedModel(ModelBase):
                 f += fc
                 dh += (h * h + h * ctp.damping / ctp.stiffness) * kz if cz is None else h * h * kz + h * cz
                 fric.append((gi, *fr))
-            blocks.append(grp.mass_r + self.tie_blocks[gi] + dh)
-            rhs.append(h * f - np.matmul(dh, qd[:, :, None])[:, :, 0] + r_att[grp.idx])
+            blocks.append(self.base_blocks[gi] + dh)
+            rhs.append(h * f - np.matmul(dh, qd[:, :, None])[:, :, 0] + r_ext[grp.idx])
         self._steps += 1
         dq = self._solve(blocks, rhs)
         if fric:
@@ -454,20 +460,23 @@ class ReducedModel(ModelBase):
         for grp, d in zip(self.groups, dq):
             qd_new[grp.idx] += d
         q_new = self.q + h * qd_new
-        if not (np.isfinite(q_new).all() and np.isfinite(qd_new).all()):
+        qd2 = float(qd_new @ qd_new)
+        if not np.isfinite(qd2 + float(q_new @ q_new)):
             return False, "non-finite state"
-        speed = 0.0
-        for grp in self.groups:
-            if not grp.n_contact:
-                continue
-            qdg = qd_new[grp.idx]
-            # exact check only when the cheap bound max_n |Phi_n| |qd| cannot rule it out
-            if grp.row_norm * float(np.sqrt(np.einsum("gm,gm->g", qdg, qdg).max())) > prm.max_speed:
-                speed = max(speed, float(np.abs(np.matmul(grp.phi_s2, qdg[:, :, None])).max()))
+        # node speeds are checked only when the bound max_n |Phi_n| |qd| cannot rule them out
+        speed = 0.0 if self.row_norm * np.sqrt(qd2) <= prm.max_speed else self._max_node_speed(qd_new)
         if speed > prm.max_speed:
             return False, f"node speed {speed:.3g} mm/s exceeds max_speed {prm.max_speed:g}"
         self.q, self.qd = q_new, qd_new
         return True, ""
+
+    def _max_node_speed(self, qd: np.ndarray) -> float:
+        """Fastest contact node at generalized velocities ``qd``."""
+        speed = 0.0
+        for grp in self.groups:
+            if grp.n_contact:
+                speed = max(speed, float(np.abs(np.matmul(grp.phi_s2, qd[grp.idx][:, :, None])).max()))
+        return speed
 
     def _with_friction(self, blocks: list[np.ndarray], rhs: list[np.ndarray], qds: list[np.ndarray],
                        fric: list[tuple], dq: list[np.ndarray]) -> list[np.ndarray]:
@@ -487,8 +496,9 @@ class ReducedModel(ModelBase):
         def solve(coef: np.ndarray) -> list[np.ndarray]:
             blk, rr = list(blocks), list(rhs)
             start = 0
+            coef = h * coef
             for gi, rxy, fn_g, _ in fric:
-                c = h * coef[start : start + fn_g.size].reshape(fn_g.shape)
+                c = coef[start : start + fn_g.size].reshape(fn_g.shape)
                 start += fn_g.size
                 cr = (c[:, :, None, None] * rxy.reshape(c.shape + (2, -1))).reshape(rxy.shape)
                 ct = np.matmul(rxy.transpose(0, 2, 1), cr)  # h sum_n c_n (x_n x_n^T + y_n y_n^T)

@@ -164,9 +164,6 @@ class _Group:
         self.phz = np.ascontiguousarray(phi_s[:, :, 2, :])
         self.phxy = np.ascontiguousarray(phi_s[:, :, :2, :])
         self.rest_sz = (np.einsum("gj,nj->gn", self.rot[:, 2, :], mesh.nodes[sn]) + self.trans[:, 2:3])
-        self.gidx = np.arange(self.G)[:, None]
-        self.slots = np.arange(self.n_contact)
-        self._qq = np.empty((self.G, m, 2))
         self.mean_phi = phi.mean(axis=0)
         self.mean_rest = mesh.nodes.mean(axis=0)
         self.kel = None
@@ -260,41 +257,78 @@ class _Group:
             kp = self.kpu * p_part[:, None, None]
         return f, self.kel, kp
 
-    def contact(self, q: np.ndarray, qd: np.ndarray, ctp):
-        """Floor contact of the nodes below the floor, on their compressed basis rows.
+
+class _Contact:
+    """Floor contact of the contact nodes of all parts, stacked into one padded problem.
+
+    Every part with contact nodes (all groups, in group order) is a row of ``(P, n, m)`` stacks of
+    world-rotated basis rows; fewer nodes or modes are padded with zero rows and columns (padding
+    nodes at infinite height), so normal contact and friction of the whole robot take a fixed number
+    of numpy calls. Only the compressed rows of the nodes below the floor enter the step.
+    """
+
+    def __init__(self, groups: list[_Group]) -> None:
+        members = [(gi, grp) for gi, grp in enumerate(groups) if grp.n_contact]
+        self.P = sum(grp.G for _, grp in members)
+        self.m = max((grp.m for _, grp in members), default=0)
+        n = max((grp.n_contact for _, grp in members), default=0)
+        self.phz = np.zeros((self.P, n, self.m))
+        self.phxy = np.zeros((self.P, n, 2, self.m))
+        self.rest_z = np.full((self.P, n), np.inf)
+        self.index = np.zeros((self.P, self.m), dtype=np.int64)  # global coordinate of each stacked mode
+        self.spans: dict[int, tuple[slice, int]] = {}  # group -> (its stack rows, its modes)
+        row = 0
+        for gi, grp in members:
+            rows, nc, m = slice(row, row + grp.G), grp.n_contact, grp.m
+            self.phz[rows, :nc, :m] = grp.phz
+            self.phxy[rows, :nc, :, :m] = grp.phxy
+            self.rest_z[rows, :nc] = grp.rest_sz
+            self.index[rows, :m] = grp.idx
+            self.spans[gi] = (rows, m)
+            row += grp.G
+        self.pidx = np.arange(self.P)[:, None]
+        self.slots = np.arange(n)
+        self.qq = np.empty((self.P, self.m, 2))  # stacked [q, qd] of the current step
+        self._dq = np.zeros((self.P, self.m))
+
+    def normal(self, q: np.ndarray, qd: np.ndarray, ctp, h: float):
+        """Normal contact at global coordinates ``q`` and velocities ``qd``, time step ``h``.
 
         Returns:
-            ``None`` if no node touches, else ``(force (G, m), Kz, Cz (G, m, m), friction)`` with
-            ``friction = (xy rows (G, 2k, m), fn (G, k), v0 (G, k, 2))``. ``Cz`` is ``None`` when it
-            is ``Kz * damping / stiffness`` (both are constant on the touching nodes). Rows past a
-            part's touching nodes are padding with zero normal force.
+            ``None`` if no node touches, else ``(force (P, m), h Cz + h^2 Kz (P, m, m), friction)``
+            with ``friction = (xy rows (P, 2k, m), fn (P, k), v0 (P, k, 2))``. Rows past a part's
+            touching nodes are padding with zero rows and zero normal force.
         """
-        if not self.n_contact:
+        if not self.P:
             return None
-        qq = self._qq
-        qq[:, :, 0], qq[:, :, 1] = q, qd
-        zv = np.matmul(self.phz, qq)  # (G, n, 2): height, vertical speed
-        zv[:, :, 0] += self.rest_sz
+        qq = self.qq
+        qq[:, :, 0], qq[:, :, 1] = q[self.index], qd[self.index]
+        zv = np.matmul(self.phz, qq)  # (P, n, 2): height, vertical speed
+        zv[:, :, 0] += self.rest_z
         act = zv[:, :, 0] < ctp.floor_z
         counts = act.sum(axis=1)
         kmax = int(counts.max())
         if kmax == 0:
             return None
-        if self.G == 1:
-            order = np.flatnonzero(act[0])[None]
-            rz = self.phz[self.gidx, order]  # (G, k, m)
-        else:  # touching nodes first, padded to the most in any part; padding rows zeroed
-            order = np.argsort(~act, axis=1, kind="stable")[:, :kmax]
-            rz = self.phz[self.gidx, order] * (self.slots[:kmax] < counts[:, None])[:, :, None]
-        zk = zv[self.gidx, order]
+        order = np.argsort(~act, axis=1, kind="stable")[:, :kmax]  # touching nodes first
+        rz = self.phz[self.pidx, order] * (self.slots[:kmax] < counts[:, None])[:, :, None]
+        zk = zv[self.pidx, order]
         fn = np.maximum(-ctp.stiffness * (zk[:, :, 0] - ctp.floor_z), 0.0)  # 0 on padding (gap >= 0)
         rzt = rz.transpose(0, 2, 1)
         force = np.matmul(rzt, (fn - ctp.damping * zk[:, :, 1])[:, :, None])[:, :, 0]
-        kmat = np.matmul(rzt, ctp.stiffness * rz)
-        cmat = None if ctp.stiffness > 0 else np.matmul(rzt, ctp.damping * rz)
-        rxy = self.phxy[self.gidx, order].reshape(self.G, 2 * kmax, self.m)
-        v0 = np.matmul(rxy, qd[:, :, None]).reshape(self.G, kmax, 2)
-        return force, kmat, cmat, (rxy, fn, v0)
+        if ctp.stiffness > 0:  # stiffness and damping are both constant on the touching nodes
+            kmat = (h * h + h * ctp.damping / ctp.stiffness) * np.matmul(rzt, ctp.stiffness * rz)
+        else:
+            kmat = h * np.matmul(rzt, ctp.damping * rz)
+        rxy = self.phxy[self.pidx, order].reshape(self.P, 2 * kmax, self.m)
+        v0 = np.matmul(rxy, qq[:, :, 1:]).reshape(self.P, kmax, 2)
+        return force, kmat, (rxy, fn, v0)
+
+    def stack(self, per_group: list[np.ndarray]) -> np.ndarray:
+        """Per-group generalized vectors ``(G, m_g)`` as one ``(P, m)`` stack (padding zero)."""
+        for gi, (rows, m) in self.spans.items():
+            self._dq[rows, :m] = per_group[gi]
+        return self._dq
 
 
 class ReducedModel(ModelBase):
@@ -357,6 +391,7 @@ class ReducedModel(ModelBase):
             self.f_ext0[grp.idx] += grp.grav_r
         self.row_norm = max(grp.row_norm for grp in self.groups)
         self.frames = _EdgeFrames(self.groups)
+        self.contact = _Contact(self.groups)
         self._setup_arrow()
         self.reset()
 
@@ -437,25 +472,24 @@ class ReducedModel(ModelBase):
         frames = self.frames.compute(qs)
         # gravity and ties: h (f_g + f_att0 - K_att q) - h^2 K_att qd, spread onto the groups
         r_ext = h * (self.f_ext0 - self.k_att @ (self.q + h * self.qd))
-        blocks, rhs, fric = [], [], []
+        con = self.contact.normal(self.q, self.qd, ctp, h)
+        blocks, rhs = [], []
         for gi, grp in enumerate(self.groups):
             q, qd = qs[gi], qds[gi]
             f, kel, kp = grp.internal(q, grp.pressures(p) if grp.has_pressure else None, refresh, frames[gi])
             dh = (h * b + h * h) * kel + self.mass_damp[gi]  # h D + h^2 K of this group
             if kp is not None:
                 dh += h * h * kp
-            con = grp.contact(q, qd, ctp)
-            if con is not None:
-                fc, kz, cz, fr = con
-                f += fc
-                dh += (h * h + h * ctp.damping / ctp.stiffness) * kz if cz is None else h * h * kz + h * cz
-                fric.append((gi, *fr))
+            if con is not None and gi in self.contact.spans:
+                rows, m = self.contact.spans[gi]
+                f += con[0][rows, :m]
+                dh += con[1][rows, :m, :m]
             blocks.append(self.base_blocks[gi] + dh)
             rhs.append(h * f - np.matmul(dh, qd[:, :, None])[:, :, 0] + r_ext[grp.idx])
         self._steps += 1
         dq = self._solve(blocks, rhs)
-        if fric:
-            dq = self._with_friction(blocks, rhs, qds, fric, dq)
+        if con is not None:
+            dq = self._with_friction(blocks, rhs, con[2], dq)
         qd_new = self.qd.copy()
         for grp, d in zip(self.groups, dq):
             qd_new[grp.idx] += d
@@ -478,33 +512,31 @@ class ReducedModel(ModelBase):
                 speed = max(speed, float(np.abs(np.matmul(grp.phi_s2, qd[grp.idx][:, :, None])).max()))
         return speed
 
-    def _with_friction(self, blocks: list[np.ndarray], rhs: list[np.ndarray], qds: list[np.ndarray],
-                       fric: list[tuple], dq: list[np.ndarray]) -> list[np.ndarray]:
+    def _with_friction(self, blocks: list[np.ndarray], rhs: list[np.ndarray], fric: tuple,
+                       dq: list[np.ndarray]) -> list[np.ndarray]:
         """The step's velocity change with implicit friction (:func:`friction_schedule`), from the
-        frictionless solution ``dq``; ``fric`` holds ``(group, xy rows, f_n, v0)`` of the touching nodes.
+        frictionless solution ``dq``; ``fric = (xy rows, f_n, v0)`` of the touching nodes (stacked).
 
         Padded rows have ``f_n = 0``, hence a zero friction coefficient throughout.
         """
         h, ctp = self.scene.params.dt, self.scene.params.contact
-        fn = np.concatenate([fr[2].ravel() for fr in fric]) if len(fric) > 1 else fric[0][2].ravel()
+        rxy, fn, v0 = fric
+        qd = self.contact.qq[:, :, 1:]
 
         def slip(dq: list[np.ndarray]) -> np.ndarray:
-            u = [(v0 + np.matmul(rxy, dq[gi][:, :, None]).reshape(v0.shape)).reshape(-1, 2) for gi, rxy, _, v0 in fric]
-            u = np.concatenate(u) if len(u) > 1 else u[0]
-            return np.sqrt(np.einsum("ni,ni->n", u, u))
+            u = v0 + np.matmul(rxy, self.contact.stack(dq)[:, :, None]).reshape(v0.shape)
+            return np.sqrt(np.einsum("pki,pki->pk", u, u)).ravel()
 
         def solve(coef: np.ndarray) -> list[np.ndarray]:
+            c = (h * coef).reshape(fn.shape)
+            cr = (c[:, :, None, None] * rxy.reshape(c.shape + (2, -1))).reshape(rxy.shape)
+            ct = np.matmul(rxy.transpose(0, 2, 1), cr)  # h sum_n c_n (x_n x_n^T + y_n y_n^T)
+            ctq = np.matmul(ct, qd)[:, :, 0]
             blk, rr = list(blocks), list(rhs)
-            start = 0
-            coef = h * coef
-            for gi, rxy, fn_g, _ in fric:
-                c = coef[start : start + fn_g.size].reshape(fn_g.shape)
-                start += fn_g.size
-                cr = (c[:, :, None, None] * rxy.reshape(c.shape + (2, -1))).reshape(rxy.shape)
-                ct = np.matmul(rxy.transpose(0, 2, 1), cr)  # h sum_n c_n (x_n x_n^T + y_n y_n^T)
-                blk[gi] = blk[gi] + ct
-                rr[gi] = rr[gi] - np.matmul(ct, qds[gi][:, :, None])[:, :, 0]
+            for gi, (rows, m) in self.contact.spans.items():
+                blk[gi] = blk[gi] + ct[rows, :m, :m]
+                rr[gi] = rr[gi] - ctq[rows, :m]
             return self._solve(blk, rr)
 
-        coef = friction_schedule(lambda c: slip(solve(c)), slip(dq), fn, h, ctp)
+        coef = friction_schedule(lambda c: slip(solve(c)), slip(dq), fn.ravel(), h, ctp)
         return solve(coef)

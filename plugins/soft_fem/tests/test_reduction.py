@@ -169,21 +169,23 @@ def test_reduction_file_roundtrip_and_cache_errors(tmp_path, monkeypatch, tiny_s
         PartReduction.load(tmp_path / "bad.npz")
 
 
-def test_reduced_kernels_match_element_projection(tiny_snapshots):
-    """Precomputed rotation-linear element rows and quadratic pressure terms: forces equal the
-    weighted projection of the element forces, the tangent matches finite differences."""
+@pytest.mark.parametrize("design", [(1, 0, 0, 2, 0, 0, 0, 0), (1, 0, 2, 0, 1, 0, 2, 0)])
+def test_reduced_kernels_match_element_projection(tiny_snapshots, design):
+    """Precomputed frame-linear element rows and quadratic pressure terms: forces equal the
+    weighted projection of the element forces, the tangent matches finite differences (2 legs:
+    element rows per part; 4 legs: one product per element for all parts)."""
     from coopt_soft_fem.fem.elements import elastic_forces
     from coopt_soft_fem.fem.pressure import pressure_forces
     from coopt_soft_fem.reduction.ecsw import mesh_elements
 
     leg, dsk = crawler_meshes(TINY)
     red = B.reduce_part(leg, tiny_snapshots["leg"], 1e-4, 0.01)
-    model = ReducedModel(crawler_scene((1, 0, 0, 2, 0, 0, 0, 0), TINY, SimParams(), red,
-                                       PartReduction.identity(dsk)))
+    model = ReducedModel(crawler_scene(design, TINY, SimParams(), red, PartReduction.identity(dsk)))
     grp = model.groups[1]
+    assert grp.split == (grp.G <= 2)
     rng = np.random.default_rng(3)
     q = rng.normal(size=(grp.G, grp.m)) * 2.0
-    p = np.array([250.0, 80.0])
+    p = np.array([250.0, 80.0, 120.0, 40.0])[: grp.G]
     f, kel, kp = grp.internal(q, p, refresh=True)
     basis = red.basis
     data = mesh_elements(leg).subset(red.elements)

@@ -34,7 +34,7 @@ from coopt_soft_fem.fem.scene import Scene
 from coopt_soft_fem.threads import one_blas_thread
 
 _PRESSURE_TERMS: dict[int, tuple] = {}
-_P1, _P2 = np.array([1, 2, 0]), np.array([2, 0, 1])  # cross product: a x b = a[P1] b[P2] - a[P2] b[P1]
+_SPLIT_PARTS = 2  # groups of up to this many parts evaluate their element rows per part (see _Group)
 
 
 def _pressure_terms(red, faces: np.ndarray, phi_c: np.ndarray, rest_c: np.ndarray):
@@ -77,11 +77,11 @@ def _lu_solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 class _EdgeFrames:
     """Current edge frames of the sampled elements of several groups, computed in one pass.
 
-    Every group's element edges land in one ``(N, 12)`` buffer (``N`` = parts x elements over all
-    groups; each edge's 3 components stored twice so that cross products are products of shifted
-    column views), one matrix product per group, so the frame arithmetic is a fixed number of numpy
-    calls for the whole robot. The frames ``F`` (columns ``a``, ``d``, ``c``) come back per group as
-    ``(G, ns, 3, 3)`` holding ``F^T``.
+    Every group's element edges come from one matrix product into an ``(N, 12)`` buffer (``N`` =
+    parts x elements over all groups; each edge's 3 components stored twice); the frame arithmetic
+    then runs on its component-major copy, where cross products are products of shifted contiguous
+    row views, so it is a fixed number of numpy calls for the whole robot. The frames ``F`` (columns
+    ``a``, ``d``, ``c``) come back per group as ``(G, ns, 3, 3)`` holding ``F^T``.
     """
 
     def __init__(self, groups: list[_Group]) -> None:
@@ -90,24 +90,26 @@ class _EdgeFrames:
         n = int(offsets[-1])
         self.groups = groups
         self.edges = np.empty((n, 12))
-        self.cross = np.empty((n, 6))
-        self.norm = np.empty((n, 1))
-        self.tmp = np.empty((n, 3))
+        self.edges_t = np.empty((12, n))
+        self.cross = np.empty((6, n))
+        self.norm = np.empty(n)
+        self.tmp = np.empty((3, n))
         self.frames = np.empty((n, 9))
+        self.frames_t = self.frames.T  # (9, N) view
         spans = list(zip(groups, offsets, sizes))
         self.edge_out = [self.edges[o : o + s].reshape(grp.G, -1) for grp, o, s in spans]
         self.frame_out = [self.frames[o : o + s].reshape(grp.G, grp.ns, 3, 3) for grp, o, s in spans]
 
     def _normalise(self, v6: np.ndarray) -> None:
-        """Scale the duplicated 3-vectors ``v6 (N, 6)`` to unit length in place."""
-        np.einsum("ni,ni->n", v6[:, :3], v6[:, :3], out=self.norm[:, 0])
+        """Scale the duplicated 3-vectors ``v6 (6, N)`` to unit length in place."""
+        np.einsum("in,in->n", v6[:3], v6[:3], out=self.norm)
         np.sqrt(self.norm, out=self.norm)
         np.divide(v6, self.norm, out=v6)
 
     def _cross(self, u6: np.ndarray, v6: np.ndarray, out: np.ndarray) -> None:
-        """``out (N, 3) = u x v`` from duplicated vectors: ``u[P1] v[P2] - u[P2] v[P1]`` as column shifts."""
-        np.multiply(u6[:, 1:4], v6[:, 2:5], out=out)
-        np.multiply(u6[:, 2:5], v6[:, 1:4], out=self.tmp)
+        """``out (3, N) = u x v`` from duplicated ``(6, N)`` vectors: ``u_{i+1} v_{i+2} - u_{i+2} v_{i+1}``."""
+        np.multiply(u6[1:4], v6[2:5], out=out)
+        np.multiply(u6[2:5], v6[1:4], out=self.tmp)
         np.subtract(out, self.tmp, out=out)
 
     def compute(self, qs: list[np.ndarray]) -> list[np.ndarray]:
@@ -115,14 +117,15 @@ class _EdgeFrames:
         for grp, q, out in zip(self.groups, qs, self.edge_out):
             grp.q_aug[:, : grp.m] = q
             np.matmul(grp.q_aug, grp.edge_rows, out=out)
-        a6, b6, c6, ft = self.edges[:, :6], self.edges[:, 6:], self.cross, self.frames
+        np.copyto(self.edges_t, self.edges.T)
+        a6, b6, c6, ft = self.edges_t[:6], self.edges_t[6:], self.cross, self.frames_t
         self._normalise(a6)
-        self._cross(a6, b6, c6[:, :3])
-        c6[:, 3:] = c6[:, :3]
+        self._cross(a6, b6, c6[:3])
+        c6[3:] = c6[:3]
         self._normalise(c6)
-        ft[:, 0:3] = a6[:, :3]
-        self._cross(c6, a6, ft[:, 3:6])  # d = c x a
-        ft[:, 6:9] = c6[:, :3]
+        ft[0:3] = a6[:3]
+        self._cross(c6, a6, ft[3:6])  # d = c x a
+        ft[6:9] = c6[:3]
         return self.frame_out
 
 
@@ -171,12 +174,16 @@ class _Group:
         self._frames: _EdgeFrames | None = None
 
     def _setup_elements(self, red, mesh, phi: np.ndarray) -> None:
-        """Per sampled element: the frame-linear stiffness factor, basis rows and edge rows.
+        """Per sampled element: the frame-linear element rows and the edge rows.
 
         ``Q_e = sqrt(w) S^T R^T Phi_e`` with ``R = F F0^T`` (current and rest edge frames) is
         ``T_e [Phi_e]`` where ``T_e = sqrt(w) S^T (I_4 x R^T)``, a ``(6, 12)`` matrix linear in ``F``:
         ``T_e[r, (a, i)] = sum_c S'_e[r, a, c] F_ic``, ``S'_e = sqrt(w) S^T F0`` precomputed. The rest
-        positions ride along as basis column ``m`` (``c_e = T_e X_e - sqrt(w) S^T X_e``).
+        positions ride along as basis column ``m`` (``c_e = T_e X_e - sqrt(w) S^T X_e``). Groups of
+        up to :data:`_SPLIT_PARTS` parts keep ``S'_e`` and ``[Phi_e | X_e]`` (two small products per
+        part and element, 12 (m + 1) floats read per element); larger groups keep their product
+        ``P_e[(c, i), (r, mode)]`` (one product per element for all parts, 54 (m + 1) floats), which
+        costs fewer calls once there are many parts.
         """
         el = np.asarray(red.elements)
         tets = mesh.tets[el]
@@ -190,8 +197,13 @@ class _Group:
         s4 = base.sqrt_stiffness.reshape(ns, 4, 3, 6)  # S[3a+k, r]
         phi_e = phi[tets]  # (ns, 4, 3, m)
         sf = np.einsum("e,eakr,ekc->erac", sw, s4, base.rest_frame)  # S'[e, r, a, c]
-        self.sf = np.ascontiguousarray(sf.reshape(ns, 24, 3))
-        self.rows_e = np.ascontiguousarray(np.concatenate([phi_e, rest_e[..., None]], axis=3).reshape(ns, 12, m + 1))
+        rows = np.concatenate([phi_e, rest_e[..., None]], axis=3)  # (e, a, i, mode | rest)
+        self.split = self.G <= _SPLIT_PARTS
+        if self.split:
+            self.sf = np.ascontiguousarray(sf.reshape(ns, 24, 3))
+            self.rows_e = np.ascontiguousarray(rows.reshape(ns, 12, m + 1))
+        else:
+            self.P = np.ascontiguousarray(np.einsum("erac,eaim->ecirm", sf, rows).reshape(ns, 9, 6 * (m + 1)))
         self.SX = np.einsum("e,eakr,eak->er", sw, s4, rest_e)
         edges = np.empty((m + 1, ns, 2, 2, 3))  # (mode | rest, element, edge, copy, component)
         edges[:m] = (phi_e[:, 1:3] - phi_e[:, :1]).transpose(3, 0, 1, 2)[:, :, :, None]
@@ -226,18 +238,22 @@ class _Group:
             q: Reduced coordinates ``(G, m)``.
             p_part: Chamber pressure of each part ``(G,)``.
             refresh: Recompute the tangents (else the last ones are returned).
-            frames: Edge frames at ``q`` from :class:`_EdgeFrames` (computed here if not given).
+            frames: Edge frames at ``q`` from :class:`_EdgeFrames`, which also stores ``[q | 1]`` in
+                ``q_aug`` (computed here if not given).
 
         Returns:
             ``(f (G, m), elastic tangent (G, m, m), pressure tangent (G, m, m) or None)``.
         """
         G, ns, m = self.G, self.ns, self.m
         if frames is None:
-            frames = self.frames(q)
-        self.q_aug[:, :m] = q
-        t = np.matmul(self.sf, frames).reshape(G, ns, 6, 12)  # T_e[r, (a, i)] = sum_c S'_e[r, a, c] F_ic
+            frames = self.frames(q)  # also sets q_aug
         # [Q | c] rows straight into the (G, ns, 6, m + 1) layout: one (6 ns, m + 1) matrix per part
-        np.matmul(t, self.rows_e, out=self._qbuf)
+        if self.split:
+            t = np.matmul(self.sf, frames).reshape(G, ns, 6, 12)  # T_e[r, (a, i)] = sum_c S'_e[r, a, c] F_ic
+            np.matmul(t, self.rows_e, out=self._qbuf)
+        else:
+            np.matmul(frames.reshape(G, ns, 9).transpose(1, 0, 2), self.P,
+                      out=self._qbuf.reshape(G, ns, -1).transpose(1, 0, 2))
         self._qbuf[..., m] -= self.SX
         qc = self._qbuf.reshape(G, ns * 6, m + 1)
         qa = self.q_aug  # (G, m + 1): [q | 1]

@@ -74,16 +74,17 @@ def implicit_slip_speed(free_speed: np.ndarray, beta: np.ndarray, fn: np.ndarray
 
     Solves ``u + beta * mu * f_n * u / sqrt(u^2 + eps^2) = free_speed`` (``beta = h / m``). The left
     side ``g`` is increasing and concave in ``u >= 0``, so Newton's method started left of the root
-    climbs monotonically to it without overshoot; it starts at ``max(0, free_speed - beta mu f_n)``
-    (``g`` there is at most the free speed: the pure-slip value, or 0 whose first Newton step is the
-    viscous-stick solution) and stops at round-off. ``u`` is ~0 (stick) when the free speed is below
-    ``beta mu f_n``, and ``free_speed - beta mu f_n`` when the node slides.
+    climbs monotonically to it without overshoot; it starts at the larger of the pure-slip value
+    ``free_speed - beta mu f_n`` and the viscous-stick value ``free_speed / (1 + beta mu f_n / eps)``
+    (``g`` is at most the free speed at both; the latter is the first Newton step from 0) and stops
+    at round-off. ``u`` is ~0 (stick) when the free speed is below ``beta mu f_n``, and
+    ``free_speed - beta mu f_n`` when the node slides.
     """
     free = np.maximum(np.asarray(free_speed, dtype=float), 0.0)
     k = beta * params.friction * fn
     eps2 = params.slip_velocity**2
     tol = 1e-13 * (free + params.slip_velocity)
-    u = np.maximum(free - k, 0.0)
+    u = np.maximum(free - k, free * params.slip_velocity / (params.slip_velocity + k))
     k_eps2 = k * eps2
     for _ in range(60):
         s2 = u * u + eps2
@@ -120,7 +121,7 @@ def friction_schedule(solve, free_speed: np.ndarray, fn: np.ndarray, dt: float, 
     u1 = solve(probe)
     ratio = free_speed / np.maximum(u1, 1e-12)
     beta = np.where(probe > 0, np.maximum(ratio - 1.0, 0.0) / np.maximum(probe, 1e-300), 0.0)
-    u = implicit_slip_speed(free_speed, np.ones_like(beta), beta * fn, params)
+    u = implicit_slip_speed(free_speed, beta, fn, params)
     coef = params.friction * fn / np.sqrt(u * u + eps * eps)
     for _ in range(params.iterations):
         coef = params.friction * fn / np.sqrt(solve(coef) ** 2 + eps * eps)

@@ -436,7 +436,7 @@ class ReducedModel(ModelBase):
     def _solve(self, blocks: list[np.ndarray], rhs: list[np.ndarray]) -> list[np.ndarray]:
         """Solve the step system given per-group diagonal blocks (with their tie terms) and right sides."""
         if self.arrow:
-            (dblk,), lblk = blocks[0], blocks[1]
+            dblk, lblk = blocks[0][0], blocks[1]
             r = self.cpl_u.shape[2]
             b, y = self._leg_rhs, self._leg_sol
             b[:, :, r] = rhs[1]

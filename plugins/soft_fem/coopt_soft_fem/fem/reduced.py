@@ -11,12 +11,13 @@ rows ``Q_e = sqrt(w) S^T R^T Phi_e`` (``S S^T = K_e``) are ``T_e Phi_e`` with ``
 in the element's current edge frame (:class:`_Group`); the edge frames of all groups are computed in
 one pass (:class:`_EdgeFrames`). The elastic force is ``-Q^T (Q q + c)`` and the tangent ``Q^T Q``,
 both from one product ``[Q | c]^T [Q | c]``. Pressure forces are exactly quadratic in ``q`` (the
-chamber volume is cubic), so they come from precomputed reduced tensors too. Contact works on the
-compressed rows of the nodes touching the floor only. The system matrix is kept as per-part blocks;
-when every tie joins part 0 (the disk) to another part it is arrow-shaped and solved by block
-elimination. Tangents of elastic and pressure forces are refreshed every ``params.tangent_every``
-steps. The precomputed element rows take ``24 m`` floats per sampled element (``m`` modes, edge and
-basis rows): trivial for real reductions, large for :meth:`PartReduction.identity` of a big mesh.
+chamber volume is cubic), so they come from precomputed reduced tensors too. Contact and friction
+of all parts are one padded stack (:class:`_Contact`) working on the compressed rows of the nodes
+touching the floor only. The system matrix is kept as per-part blocks; when every tie joins part 0
+(the disk) to another part it is arrow-shaped and solved by block elimination. Tangents of elastic
+and pressure forces are refreshed every ``params.tangent_every`` steps. The precomputed element
+rows take ``24 m`` floats per sampled element (``m`` modes; ``66 m`` in groups of three or more
+parts): trivial for real reductions, large for :meth:`PartReduction.identity` of a big mesh.
 """
 
 from __future__ import annotations

@@ -84,7 +84,8 @@ def implicit_slip_speed(free_speed: np.ndarray, beta: np.ndarray, fn: np.ndarray
     k = beta * params.friction * fn
     eps2 = params.slip_velocity**2
     tol = 1e-13 * (free + params.slip_velocity)
-    u = np.maximum(free - k, free * params.slip_velocity / (params.slip_velocity + k))
+    # fmax: the viscous value is 0/0 only for eps = 0 and f_n = 0, where the slip value is exact
+    u = np.fmax(free - k, free * params.slip_velocity / (params.slip_velocity + k))
     k_eps2 = k * eps2
     for _ in range(60):
         s2 = u * u + eps2

@@ -230,3 +230,24 @@ def test_implicit_slip_speed_solves_the_regularised_law():
     assert np.all(u >= 0) and np.all(u <= free)
     assert np.abs(resid).max() < 1e-10 * (free.max() + eps)
     assert np.all(np.abs(resid) <= 1e-11 * (free + eps))
+
+
+def test_arrow_solve_matches_dense_solve():
+    """The compiled block elimination (with pivoting LU) solves the assembled arrow system."""
+    from coopt_soft_fem.fem.reduced import _arrow_solve
+
+    rng = np.random.default_rng(1)
+    G, m, md, r = 3, 7, 5, 2
+    u, vt = rng.normal(size=(G, m, r)), rng.normal(size=(G, r, md))
+    cpl = np.matmul(u, vt)  # B (G, m, md)
+    dblk = rng.normal(size=(md, md)) + 8 * np.eye(md)
+    lblk = rng.normal(size=(G, m, m)) + 0.5 * np.eye(m)  # off-diagonal pivots needed
+    rd, rl = rng.normal(size=md), rng.normal(size=(G, m))
+    a = np.zeros((md + G * m,) * 2)
+    a[:md, :md] = dblk
+    for g in range(G):
+        sl = slice(md + g * m, md + (g + 1) * m)
+        a[sl, sl], a[sl, :md], a[:md, sl] = lblk[g], cpl[g], cpl[g].T
+    want = np.linalg.solve(a, np.concatenate([rd, rl.ravel()]))
+    xd, xl = _arrow_solve(dblk, lblk, rd, rl, np.ascontiguousarray(cpl.transpose(0, 2, 1)), u, vt)
+    assert np.abs(np.concatenate([xd, xl.ravel()]) - want).max() < 1e-10 * np.abs(want).max()

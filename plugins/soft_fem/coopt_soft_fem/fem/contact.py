@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 
@@ -80,21 +81,65 @@ def implicit_slip_speed(free_speed: np.ndarray, beta: np.ndarray, fn: np.ndarray
     at round-off. ``u`` is ~0 (stick) when the free speed is below ``beta mu f_n``, and
     ``free_speed - beta mu f_n`` when the node slides.
     """
-    free = np.maximum(np.asarray(free_speed, dtype=float), 0.0)
-    k = beta * params.friction * fn
-    eps2 = params.slip_velocity**2
-    tol = 1e-13 * (free + params.slip_velocity)
-    # fmax: the viscous value is 0/0 only for eps = 0 and f_n = 0, where the slip value is exact
-    u = np.fmax(free - k, free * params.slip_velocity / (params.slip_velocity + k))
-    k_eps2 = k * eps2
+    free = np.ascontiguousarray(free_speed, dtype=float).ravel()
+    k = np.ascontiguousarray(np.broadcast_to(beta * params.friction * fn, free.shape), dtype=float)
+    return _slip_speed(free, k, params.slip_velocity, params.slip_velocity**2).reshape(np.shape(free_speed))
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _maximum(a: float, b: float) -> float:
+    """``np.maximum`` of two floats (NaN if either is NaN)."""
+    return a if a >= b or a != a else b
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _minimum(a: float, b: float) -> float:
+    """``np.minimum`` of two floats (NaN if either is NaN)."""
+    return a if a <= b or a != a else b
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _slip_speed(free_speed: np.ndarray, k: np.ndarray, eps: float, eps2: float) -> np.ndarray:
+    """Newton passes of :func:`implicit_slip_speed` over all nodes (``k = beta mu f_n``), compiled.
+
+    Every pass updates every node, until no node's step exceeds ``1e-13 (free + eps)`` (the same
+    arithmetic, NaN handling included, as the elementwise numpy form).
+    """
+    n = free_speed.size
+    free, u, tol, k_eps2 = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    for i in range(n):
+        f = _maximum(free_speed[i], 0.0)
+        free[i] = f
+        tol[i] = 1e-13 * (f + eps)
+        slide, stick = f - k[i], f * eps / (eps + k[i])
+        # fmax: the viscous value is 0/0 only for eps = 0 and f_n = 0, where the slip value is exact
+        u[i] = slide if slide >= stick or stick != stick else stick
+        k_eps2[i] = k[i] * eps2
     for _ in range(60):
-        s2 = u * u + eps2
-        s = np.sqrt(s2)
-        step = (free - u - k * u / s) / (1.0 + k_eps2 / (s2 * s))
-        u = np.minimum(u + step, free)
-        if not (step > tol).any():
+        moving = False
+        for i in range(n):
+            s2 = u[i] * u[i] + eps2
+            s = np.sqrt(s2)
+            step = (free[i] - u[i] - k[i] * u[i] / s) / (1.0 + k_eps2[i] / (s2 * s))
+            u[i] = _minimum(u[i] + step, free[i])
+            moving |= step > tol[i]
+        if not moving:
             break
     return u
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _schedule_coef(free_speed: np.ndarray, u1: np.ndarray, probe: np.ndarray, fn: np.ndarray, mu: float,
+                   eps: float, eps2: float) -> np.ndarray:
+    """Coefficients of :func:`friction_schedule` from the probing solve's slip speeds ``u1``, compiled."""
+    n = free_speed.size
+    k = np.empty(n)
+    for i in range(n):
+        ratio = free_speed[i] / _maximum(u1[i], 1e-12)
+        beta = _maximum(ratio - 1.0, 0.0) / _maximum(probe[i], 1e-300) if probe[i] > 0 else 0.0
+        k[i] = beta * mu * fn[i]
+    u = _slip_speed(free_speed, k, eps, eps2)
+    return mu * fn / np.sqrt(u * u + eps * eps)
 
 
 def friction_schedule(solve, free_speed: np.ndarray, fn: np.ndarray, dt: float, params: ContactParams):
@@ -119,11 +164,9 @@ def friction_schedule(solve, free_speed: np.ndarray, fn: np.ndarray, dt: float, 
     """
     eps = params.slip_velocity
     probe = params.friction * fn / np.sqrt(free_speed**2 + eps**2)
-    u1 = solve(probe)
-    ratio = free_speed / np.maximum(u1, 1e-12)
-    beta = np.where(probe > 0, np.maximum(ratio - 1.0, 0.0) / np.maximum(probe, 1e-300), 0.0)
-    u = implicit_slip_speed(free_speed, beta, fn, params)
-    coef = params.friction * fn / np.sqrt(u * u + eps * eps)
+    u1 = np.ascontiguousarray(solve(probe), dtype=float)
+    free, fn = np.ascontiguousarray(free_speed, dtype=float), np.ascontiguousarray(fn, dtype=float)
+    coef = _schedule_coef(free, u1, probe, fn, params.friction, eps, eps**2)
     for _ in range(params.iterations):
         coef = params.friction * fn / np.sqrt(solve(coef) ** 2 + eps * eps)
     return coef

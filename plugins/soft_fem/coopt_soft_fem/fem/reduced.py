@@ -15,16 +15,18 @@ chamber volume is cubic), so they come from precomputed reduced tensors too. Con
 of all parts are one padded stack (:class:`_Contact`) working on the compressed rows of the nodes
 touching the floor only. The system matrix is kept as per-part blocks; when every tie joins part 0
 (the disk) to another part it is arrow-shaped and solved by block elimination. Tangents of elastic
-and pressure forces are refreshed every ``params.tangent_every`` steps. The precomputed element
-rows take ``24 m`` floats per sampled element (``m`` modes; ``66 m`` in groups of three or more
-parts): trivial for real reductions, large for :meth:`PartReduction.identity` of a big mesh.
+and pressure forces are refreshed every ``params.tangent_every`` steps. The loop-heavy,
+call-overhead-bound pieces (edge frames, floor contact, friction terms, the arrow solve) are
+numba-compiled kernels. The precomputed element rows take ``24 m`` floats per sampled element
+(``m`` modes; ``66 m`` in groups of three or more parts): trivial for real reductions, large for
+:meth:`PartReduction.identity` of a big mesh.
 """
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 import scipy.linalg as sla
-from scipy.linalg.lapack import dgesv as _gesv
 
 from coopt_core.errors import ConfigError
 from coopt_soft_fem.fem.contact import friction_schedule
@@ -67,22 +69,214 @@ def _pressure_terms(red, faces: np.ndarray, phi_c: np.ndarray, rest_c: np.ndarra
     return f0, k0, k1
 
 
+@numba.njit(cache=True, error_model="numpy")
+def _matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a @ b`` of 2-d arrays by plain loops, compiled (numba's BLAS-backed ``@`` adds ~10 s of JIT
+    compilation, and these matrices are small)."""
+    n, k = a.shape
+    m = b.shape[1]
+    out = np.zeros((n, m))
+    for i in range(n):
+        for j in range(k):
+            aij = a[i, j]
+            for c in range(m):
+                out[i, c] += aij * b[j, c]
+    return out
+
+
+@numba.njit(cache=True, error_model="numpy")
 def _lu_solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a^-1 b`` by LAPACK ``gesv`` (as ``np.linalg.solve``, with less call overhead on small systems)."""
-    _, _, x, info = _gesv(a, b)
-    if info > 0:
-        raise np.linalg.LinAlgError("Singular matrix")
+    """``a^-1 b`` by LU with partial pivoting, compiled (``a (n, n)``, ``b (n, k)``; inputs kept).
+
+    Written out rather than ``np.linalg.solve``, which costs ~10 s of JIT compilation; a singular
+    ``a`` gives non-finite results (IEEE division; the step reports them).
+    """
+    n, k = b.shape
+    lu, x = a.copy(), b.copy()
+    for j in range(n):
+        p = j
+        for i in range(j + 1, n):
+            if abs(lu[i, j]) > abs(lu[p, j]):
+                p = i
+        if p != j:
+            for c in range(n):
+                lu[j, c], lu[p, c] = lu[p, c], lu[j, c]
+            for c in range(k):
+                x[j, c], x[p, c] = x[p, c], x[j, c]
+        for i in range(j + 1, n):
+            f = lu[i, j] / lu[j, j]
+            for c in range(j + 1, n):
+                lu[i, c] -= f * lu[j, c]
+            for c in range(k):
+                x[i, c] -= f * x[j, c]
+    for j in range(n - 1, -1, -1):
+        for c in range(k):
+            x[j, c] /= lu[j, j]
+        for i in range(j):
+            f = lu[i, j]
+            for c in range(k):
+                x[i, c] -= f * x[j, c]
     return x
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _arrow_solve(dblk: np.ndarray, lblk: np.ndarray, rhs_d: np.ndarray, rhs_l: np.ndarray, cpl_t: np.ndarray,
+                 cpl_u: np.ndarray, cpl_vt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Block elimination of the arrow-shaped step system, compiled (see :meth:`ReducedModel._solve`).
+
+    ``[[D, B^T], [B, L]] [x_d; x_l] = [r_d; r_l]`` with the disk block ``D (md, md)``, the
+    per-leg blocks ``L (G, m, m)`` and the coupling ``B = U V^T``, ``cpl_t = B^T (G, md, m)``,
+    ``cpl_u = U (G, m, r)``, ``cpl_vt = V^T (G, r, md)``. Each leg block is factored once
+    (:func:`_lu_solve`) for ``[U | r_l]``, then the Schur complement gives ``x_d`` and back
+    substitution ``x_l``.
+
+    Returns:
+        ``(x_d (md,), x_l (G, m))``.
+    """
+    G, m, r = cpl_u.shape
+    md = dblk.shape[0]
+    ys = np.empty((G, m, r + 1))
+    b = np.empty((m, r + 1))
+    acc = np.zeros((md, md + 1))  # sum_g B^T L^-1 [U V^T | r_l]
+    for g in range(G):
+        for i in range(m):
+            for c in range(r):
+                b[i, c] = cpl_u[g, i, c]
+            b[i, r] = rhs_l[g, i]
+        ys[g] = _lu_solve(lblk[g], b)
+        vuy = _matmul(cpl_t[g], ys[g])  # B^T L^-1 [U | r_l]
+        for i in range(md):
+            for c in range(r):
+                for j in range(md):
+                    acc[i, j] += vuy[i, c] * cpl_vt[g, c, j]
+            acc[i, md] += vuy[i, r]
+    schur, bd = np.empty((md, md)), np.empty((md, 1))
+    for i in range(md):
+        for j in range(md):
+            schur[i, j] = dblk[i, j] - acc[i, j]
+        bd[i, 0] = rhs_d[i] - acc[i, md]
+    xd = _lu_solve(schur, bd)
+    xl = np.empty((G, m))
+    for g in range(G):
+        w = _matmul(cpl_vt[g], xd)  # V^T x_d
+        for i in range(m):
+            t = 0.0
+            for c in range(r):
+                t += ys[g, i, c] * w[c, 0]
+            xl[g, i] = ys[g, i, r] - t
+    return xd[:, 0].copy(), xl
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _floor_contact(q: np.ndarray, qd: np.ndarray, index: np.ndarray, phz: np.ndarray, phxy: np.ndarray,
+                   rest_z: np.ndarray, qq: np.ndarray, floor_z: float, stiffness: float, damping: float, h: float):
+    """Normal floor contact of the padded part stack (see :meth:`_Contact.normal`), compiled.
+
+    Stores the stacked ``[q, qd]`` of every part in ``qq (P, m, 2)``, finds the nodes below the floor
+    (in node order, per part) and assembles their terms; rows past a part's ``k`` touching nodes are
+    zero (zero normal force, hence no friction).
+
+    Returns:
+        ``(k_max, force (P, m), h Cz + h^2 Kz (P, m, m), xy rows (P, 2 k_max, m), fn (P, k_max),
+        v0 (P, k_max, 2))``.
+    """
+    P, n, m = phz.shape
+    z, vz = np.empty((P, n)), np.empty((P, n))
+    counts = np.zeros(P, dtype=np.int64)
+    for p in range(P):
+        for j in range(m):
+            qq[p, j, 0], qq[p, j, 1] = q[index[p, j]], qd[index[p, j]]
+        for i in range(n):
+            zi, vi = rest_z[p, i], 0.0
+            for j in range(m):
+                zi += phz[p, i, j] * qq[p, j, 0]
+                vi += phz[p, i, j] * qq[p, j, 1]
+            z[p, i], vz[p, i] = zi, vi
+            counts[p] += zi < floor_z
+    kmax = counts.max()
+    rxy, fn, v0 = np.zeros((P, 2 * kmax, m)), np.zeros((P, kmax)), np.zeros((P, kmax, 2))
+    force, kmat = np.zeros((P, m)), np.zeros((P, m, m))
+    # stiffness and damping are both constant on the touching nodes
+    scale = h * h + h * damping / stiffness if stiffness > 0 else h
+    weight = stiffness if stiffness > 0 else damping
+    for p in range(P):
+        c = 0
+        for i in range(n):
+            if not z[p, i] < floor_z:
+                continue
+            fn[p, c] = max(-stiffness * (z[p, i] - floor_z), 0.0)
+            load = fn[p, c] - damping * vz[p, i]
+            for a in range(m):
+                force[p, a] += phz[p, i, a] * load
+                for b in range(m):
+                    kmat[p, a, b] += phz[p, i, a] * (weight * phz[p, i, b])
+            for d in range(2):
+                vd = 0.0
+                for j in range(m):
+                    rxy[p, 2 * c + d, j] = phxy[p, i, d, j]
+                    vd += phxy[p, i, d, j] * qq[p, j, 1]
+                v0[p, c, d] = vd
+            c += 1
+        for a in range(m):
+            for b in range(m):
+                kmat[p, a, b] *= scale
+    return kmax, force, kmat, rxy, fn, v0
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _frames_from_edges(edges: np.ndarray, frames: np.ndarray) -> None:
+    """Edge frames ``F^T`` (rows ``a``, ``d = c x a``, ``c``) of elements from their edges, compiled.
+
+    ``edges (N, 6)`` holds per element the edges ``e1``, ``e2``; ``a = e1 / |e1|``, ``c = (a x e2) /
+    |a x e2|``. Writes ``frames (N, 9)``.
+    """
+    for e in range(edges.shape[0]):
+        a0, a1, a2 = edges[e, 0], edges[e, 1], edges[e, 2]
+        b0, b1, b2 = edges[e, 3], edges[e, 4], edges[e, 5]
+        na = np.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+        a0, a1, a2 = a0 / na, a1 / na, a2 / na
+        c0, c1, c2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+        nc = np.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+        c0, c1, c2 = c0 / nc, c1 / nc, c2 / nc
+        f = frames[e]
+        f[0], f[1], f[2] = a0, a1, a2
+        f[3], f[4], f[5] = c1 * a2 - c2 * a1, c2 * a0 - c0 * a2, c0 * a1 - c1 * a0
+        f[6], f[7], f[8] = c0, c1, c2
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _friction_terms(rxy: np.ndarray, c: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Viscous friction tangent ``C = sum_n c_n (x_n x_n^T + y_n y_n^T) (P, m, m)`` and ``C qd (P, m)``.
+
+    ``rxy (P, 2k, m)`` holds the x and y rows of each part's touching nodes, ``c (P, k)`` their
+    coefficients (times the step), ``qd (P, m)`` the stacked velocities; compiled.
+    """
+    P, k2, m = rxy.shape
+    ct, ctq = np.zeros((P, m, m)), np.zeros((P, m))
+    for p in range(P):
+        for r in range(k2):
+            cn = c[p, r // 2]
+            if cn == 0.0:
+                continue
+            for a in range(m):
+                w = cn * rxy[p, r, a]
+                for b in range(m):
+                    ct[p, b, a] += rxy[p, r, b] * w
+        for a in range(m):
+            t = 0.0
+            for b in range(m):
+                t += ct[p, a, b] * qd[p, b]
+            ctq[p, a] = t
+    return ct, ctq
 
 
 class _EdgeFrames:
     """Current edge frames of the sampled elements of several groups, computed in one pass.
 
-    Every group's element edges come from one matrix product into an ``(N, 12)`` buffer (``N`` =
-    parts x elements over all groups; each edge's 3 components stored twice); the frame arithmetic
-    then runs on its component-major copy, where cross products are products of shifted contiguous
-    row views, so it is a fixed number of numpy calls for the whole robot. The frames ``F`` (columns
-    ``a``, ``d``, ``c``) come back per group as ``(G, ns, 3, 3)`` holding ``F^T``.
+    Every group's element edges come from one matrix product into an ``(N, 6)`` buffer (``N`` =
+    parts x elements over all groups), then one compiled pass (:func:`_frames_from_edges`) gives
+    the frames ``F`` (columns ``a``, ``d``, ``c``), which come back per group as ``(G, ns, 3, 3)``
+    holding ``F^T``.
     """
 
     def __init__(self, groups: list[_Group]) -> None:
@@ -90,43 +284,18 @@ class _EdgeFrames:
         offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
         n = int(offsets[-1])
         self.groups = groups
-        self.edges = np.empty((n, 12))
-        self.edges_t = np.empty((12, n))
-        self.cross = np.empty((6, n))
-        self.norm = np.empty(n)
-        self.tmp = np.empty((3, n))
+        self.edges = np.empty((n, 6))
         self.frames = np.empty((n, 9))
-        self.frames_t = self.frames.T  # (9, N) view
         spans = list(zip(groups, offsets, sizes))
         self.edge_out = [self.edges[o : o + s].reshape(grp.G, -1) for grp, o, s in spans]
         self.frame_out = [self.frames[o : o + s].reshape(grp.G, grp.ns, 3, 3) for grp, o, s in spans]
-
-    def _normalise(self, v6: np.ndarray) -> None:
-        """Scale the duplicated 3-vectors ``v6 (6, N)`` to unit length in place."""
-        np.einsum("in,in->n", v6[:3], v6[:3], out=self.norm)
-        np.sqrt(self.norm, out=self.norm)
-        np.divide(v6, self.norm, out=v6)
-
-    def _cross(self, u6: np.ndarray, v6: np.ndarray, out: np.ndarray) -> None:
-        """``out (3, N) = u x v`` from duplicated ``(6, N)`` vectors: ``u_{i+1} v_{i+2} - u_{i+2} v_{i+1}``."""
-        np.multiply(u6[1:4], v6[2:5], out=out)
-        np.multiply(u6[2:5], v6[1:4], out=self.tmp)
-        np.subtract(out, self.tmp, out=out)
 
     def compute(self, qs: list[np.ndarray]) -> list[np.ndarray]:
         """Frames ``F^T (G, ns, 3, 3)`` of every group at reduced coordinates ``qs[k] (G_k, m_k)``."""
         for grp, q, out in zip(self.groups, qs, self.edge_out):
             grp.q_aug[:, : grp.m] = q
             np.matmul(grp.q_aug, grp.edge_rows, out=out)
-        np.copyto(self.edges_t, self.edges.T)
-        a6, b6, c6, ft = self.edges_t[:6], self.edges_t[6:], self.cross, self.frames_t
-        self._normalise(a6)
-        self._cross(a6, b6, c6[:3])
-        c6[3:] = c6[:3]
-        self._normalise(c6)
-        ft[0:3] = a6[:3]
-        self._cross(c6, a6, ft[3:6])  # d = c x a
-        ft[6:9] = c6[:3]
+        _frames_from_edges(self.edges, self.frames)
         return self.frame_out
 
 
@@ -206,10 +375,10 @@ class _Group:
         else:
             self.P = np.ascontiguousarray(np.einsum("erac,eaim->ecirm", sf, rows).reshape(ns, 9, 6 * (m + 1)))
         self.SX = np.einsum("e,eakr,eak->er", sw, s4, rest_e)
-        edges = np.empty((m + 1, ns, 2, 2, 3))  # (mode | rest, element, edge, copy, component)
-        edges[:m] = (phi_e[:, 1:3] - phi_e[:, :1]).transpose(3, 0, 1, 2)[:, :, :, None]
-        edges[m] = (rest_e[:, 1:3] - rest_e[:, :1])[:, :, None]
-        self.edge_rows = np.ascontiguousarray(edges.reshape(m + 1, ns * 12))
+        edges = np.empty((m + 1, ns, 2, 3))  # (mode | rest, element, edge, component)
+        edges[:m] = (phi_e[:, 1:3] - phi_e[:, :1]).transpose(3, 0, 1, 2)
+        edges[m] = rest_e[:, 1:3] - rest_e[:, :1]
+        self.edge_rows = np.ascontiguousarray(edges.reshape(m + 1, ns * 6))
         self.q_aug = np.ones((self.G, m + 1))  # [q | 1]: the rest edges ride on the constant column
         self._qbuf = np.empty((self.G, ns, 6, m + 1))
 
@@ -280,8 +449,9 @@ class _Contact:
 
     Every part with contact nodes (all groups, in group order) is a row of ``(P, n, m)`` stacks of
     world-rotated basis rows; fewer nodes or modes are padded with zero rows and columns (padding
-    nodes at infinite height), so normal contact and friction of the whole robot take a fixed number
-    of numpy calls. Only the compressed rows of the nodes below the floor enter the step.
+    nodes at infinite height), so normal contact of the whole robot is one compiled pass
+    (:func:`_floor_contact`) and its friction terms another (:func:`_friction_terms`). Only the
+    compressed rows of the nodes below the floor enter the step.
     """
 
     def __init__(self, groups: list[_Group]) -> None:
@@ -303,8 +473,6 @@ class _Contact:
             self.index[rows, :m] = grp.idx
             self.spans[gi] = (rows, m)
             row += grp.G
-        self.pidx = np.arange(self.P)[:, None]
-        self.slots = np.arange(n)
         self.qq = np.empty((self.P, self.m, 2))  # stacked [q, qd] of the current step
         self._dq = np.zeros((self.P, self.m))
 
@@ -318,28 +486,9 @@ class _Contact:
         """
         if not self.P:
             return None
-        qq = self.qq
-        qq[:, :, 0], qq[:, :, 1] = q[self.index], qd[self.index]
-        zv = np.matmul(self.phz, qq)  # (P, n, 2): height, vertical speed
-        zv[:, :, 0] += self.rest_z
-        act = zv[:, :, 0] < ctp.floor_z
-        counts = act.sum(axis=1)
-        kmax = int(counts.max())
-        if kmax == 0:
-            return None
-        order = np.argsort(~act, axis=1, kind="stable")[:, :kmax]  # touching nodes first
-        rz = self.phz[self.pidx, order] * (self.slots[:kmax] < counts[:, None])[:, :, None]
-        zk = zv[self.pidx, order]
-        fn = np.maximum(-ctp.stiffness * (zk[:, :, 0] - ctp.floor_z), 0.0)  # 0 on padding (gap >= 0)
-        rzt = rz.transpose(0, 2, 1)
-        force = np.matmul(rzt, (fn - ctp.damping * zk[:, :, 1])[:, :, None])[:, :, 0]
-        if ctp.stiffness > 0:  # stiffness and damping are both constant on the touching nodes
-            kmat = (h * h + h * ctp.damping / ctp.stiffness) * np.matmul(rzt, ctp.stiffness * rz)
-        else:
-            kmat = h * np.matmul(rzt, ctp.damping * rz)
-        rxy = self.phxy[self.pidx, order].reshape(self.P, 2 * kmax, self.m)
-        v0 = np.matmul(rxy, qq[:, :, 1:]).reshape(self.P, kmax, 2)
-        return force, kmat, (rxy, fn, v0)
+        kmax, force, kmat, rxy, fn, v0 = _floor_contact(q, qd, self.index, self.phz, self.phxy, self.rest_z, self.qq,
+                                                        ctp.floor_z, ctp.stiffness, ctp.damping, h)
+        return None if kmax == 0 else (force, kmat, (rxy, fn, v0))
 
     def stack(self, per_group: list[np.ndarray]) -> np.ndarray:
         """Per-group generalized vectors ``(G, m_g)`` as one ``(P, m)`` stack (padding zero)."""
@@ -431,22 +580,12 @@ class ReducedModel(ModelBase):
             self.cpl_u = np.ascontiguousarray(u[:, :, :r] * sv[:, None, :r])
             self.cpl_t = np.ascontiguousarray(cpl.transpose(0, 2, 1))  # B^T = V U^T, (G, md, m)
             self.cpl_vt = np.ascontiguousarray(vt[:, :r, :])
-            self._leg_rhs = np.concatenate([self.cpl_u, np.zeros(self.cpl_u.shape[:2] + (1,))], axis=2)
-            self._leg_sol = np.empty_like(self._leg_rhs)
 
     def _solve(self, blocks: list[np.ndarray], rhs: list[np.ndarray]) -> list[np.ndarray]:
         """Solve the step system given per-group diagonal blocks (with their tie terms) and right sides."""
         if self.arrow:
-            dblk, lblk = blocks[0][0], blocks[1]
-            r = self.cpl_u.shape[2]
-            b, y = self._leg_rhs, self._leg_sol
-            b[:, :, r] = rhs[1]
-            for g in range(len(lblk)):
-                y[g] = _lu_solve(lblk[g], b[g])
-            vuy = np.matmul(self.cpl_t, y)  # B^T L^-1 [U | r] with B = U V^T
-            s = dblk - np.matmul(vuy[:, :, :r], self.cpl_vt).sum(axis=0)
-            xd = _lu_solve(s, rhs[0][0] - vuy[:, :, r].sum(axis=0))
-            return [xd[None], y[:, :, r] - np.matmul(y[:, :, :r], np.matmul(self.cpl_vt, xd)[:, :, None])[:, :, 0]]
+            xd, xl = _arrow_solve(blocks[0][0], blocks[1], rhs[0][0], rhs[1], self.cpl_t, self.cpl_u, self.cpl_vt)
+            return [xd[None], xl]
         a = self.tie_rest.copy()
         bvec = np.zeros(self.size)
         for grp, blk, r in zip(self.groups, blocks, rhs):
@@ -538,17 +677,14 @@ class ReducedModel(ModelBase):
         """
         h, ctp = self.scene.params.dt, self.scene.params.contact
         rxy, fn, v0 = fric
-        qd = self.contact.qq[:, :, 1:]
+        qd = np.ascontiguousarray(self.contact.qq[:, :, 1])
 
         def slip(dq: list[np.ndarray]) -> np.ndarray:
             u = v0 + np.matmul(rxy, self.contact.stack(dq)[:, :, None]).reshape(v0.shape)
             return np.sqrt(np.einsum("pki,pki->pk", u, u)).ravel()
 
         def solve(coef: np.ndarray) -> list[np.ndarray]:
-            c = (h * coef).reshape(fn.shape)
-            cr = (c[:, :, None, None] * rxy.reshape(c.shape + (2, -1))).reshape(rxy.shape)
-            ct = np.matmul(rxy.transpose(0, 2, 1), cr)  # h sum_n c_n (x_n x_n^T + y_n y_n^T)
-            ctq = np.matmul(ct, qd)[:, :, 0]
+            ct, ctq = _friction_terms(rxy, (h * coef).reshape(fn.shape), qd)
             blk, rr = list(blocks), list(rhs)
             for gi, (rows, m) in self.contact.spans.items():
                 blk[gi] = blk[gi] + ct[rows, :m, :m]

@@ -77,6 +77,8 @@ def run_inprocess(example_registry, monkeypatch, tmp_path, capsys):
         (["+space=pendulum_arm", "budget=smoke", "trainer.populaton=3"],
          ["Unknown 'trainer' setting 'populaton'", "Did you mean 'population'?", "'+trainer.populaton=...'"]),
         (["+space=pendulum_arm", "budget=smoke", "algorithm.total_steps=0"], ["algorithm.total_steps must be >= 1"]),
+        (["+space=pendulum_arm", "budget=smoke", "algorithm.fresh_mode_controller=yes"],
+         ["'algorithm.fresh_mode_controller'", "must be bool", "'yes'"]),
         (["+space=lonely_space"], ["No installed simulator accepts", "lonely"]),
         (["+space=bare_space"], ["Algorithm 'coopt' needs a trainer", "'not_installed'", "cem"]),
         (["+space=bare_space", "+trainer=cem"], ["Algorithm 'coopt' needs a design distribution", "uniform"]),

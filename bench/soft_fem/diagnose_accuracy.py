@@ -12,6 +12,17 @@ cached default snapshots (``python -m coopt_soft_fem.build_reductions``). Stages
 - ``snapshots``: extra full-order snapshot designs (1-3 and 5 legs, none of the test designs;
   about 2.5 CPU-minutes, cached) added to the default ones, at mode tolerance 0.0032 and 0.001.
 
+Stages on the cached 20-s full-order animations (``bench_reduction.py --stage full --seconds 20``):
+
+- ``drift``: the shipped reduction's error at 6 and 20 s split into the whole robot's horizontal
+  drift, its rigid motion and the rest (shape);
+- ``interfaces``: the two-leg animation's first 2 s with every element at weight 1 and bases
+  enriched by static modes (responses to unit point forces) at the tie nodes and the soles, or a
+  full-order disk (identity basis): how much of the Galerkin error is the parts' interfaces and
+  contact;
+- ``ties``: the first 0.3 s of the two-leg animation, full and reduced order (about 10 CPU-s of
+  full order), at three tie stiffnesses.
+
 Writes ``bench/soft_fem/results/accuracy_diagnosis.json``.
 """
 
@@ -26,6 +37,8 @@ from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
+import dataclasses  # noqa: E402
+
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -37,6 +50,7 @@ from coopt_soft_fem.fem.scene import SimParams  # noqa: E402
 from coopt_soft_fem.reduction import build as B  # noqa: E402
 from coopt_soft_fem.reduction import ecsw as E  # noqa: E402
 from coopt_soft_fem.reduction.part import PartReduction  # noqa: E402
+from coopt_soft_fem.reduction.pod import orthonormal_basis  # noqa: E402
 from coopt_soft_fem.reduction.snapshots import animate  # noqa: E402
 
 EXTRA_DESIGNS = [((1, 0, 0, 0, 0, 0, 0, 0), 0.5), ((1, 0, 0, 2, 0, 0, 0, 0), 0.5), ((1, 2, 0, 0, 0, 0, 0, 0), 0.5),
@@ -102,11 +116,118 @@ def reduce(snaps: dict, mode_tol: float, hyper_tol: float, max_snapshots: int):
         B.ecsw = orig
 
 
+def rigid_residual(xf: np.ndarray, xr: np.ndarray) -> np.ndarray:
+    """Squared node distances ``(T, N)`` left after the best rigid motion of each reduced frame onto the full one."""
+    out = np.empty(xf.shape[:2])
+    for t, (a, b) in enumerate(zip(xf, xr)):
+        ca, cb = a.mean(0), b.mean(0)
+        u, _, vt = np.linalg.svd((b - cb).T @ (a - ca))
+        d = np.diag([1.0, 1.0, np.sign(np.linalg.det(vt.T @ u.T))])
+        out[t] = np.sum((a - ca - (b - cb) @ (vt.T @ d @ u.T).T) ** 2, axis=1)
+    return out
+
+
+def drift(leg: PartReduction, dsk: PartReduction, full20: dict) -> dict:
+    """Relative RMS error at 6 and 20 s: all of it, without the mean horizontal offset, without the rigid motion."""
+    out = {}
+    anims = br.animations(20.0)
+    for name, (design, nreg, targets) in anims.items():
+        res = animate(design, nreg, targets, 20.0, LegGeometry(), SimParams(), rate=br.RATE, every=5,
+                      model_cls=ReducedModel, leg_reduction=leg, disk_reduction=dsk)
+        for secs in (6.0, 20.0):
+            n = int(round(secs / SimParams().dt)) // 5
+            xf, xr = full20[name]["positions"][:n], res["positions"][:n]
+            disp = float(np.sqrt(np.mean(np.sum((xf - xf[0][None]) ** 2, axis=2))))
+            diff = xf - xr
+            offset = diff[:, :, :2].mean(axis=1, keepdims=True)
+            shape = diff.copy()
+            shape[:, :, :2] -= offset
+            out[f"{name}_{secs:g}s"] = {
+                "rel_rms": float(np.sqrt(np.mean(np.sum(diff**2, axis=2)))) / disp,
+                "rel_rms_without_xy_drift": float(np.sqrt(np.mean(np.sum(shape**2, axis=2)))) / disp,
+                "rel_rms_without_rigid_motion": float(np.sqrt(np.mean(rigid_residual(xf, xr)))) / disp,
+                "drift_rms_mm": float(np.sqrt(np.mean(np.sum(offset**2, axis=2)))), "motion_rms_mm": disp}
+    return out
+
+
+def static_modes(mesh, nodes: np.ndarray, dirs: tuple[int, ...] = (0, 1, 2), shift: float = 1e-4) -> np.ndarray:
+    """Responses ``(n, 3, k)`` of a free part to unit point forces at ``nodes`` along ``dirs``.
+
+    Solves ``(K + s M) u = e`` with the rest stiffness ``K`` and a small mass shift ``s`` (a free part's
+    ``K`` is singular); ``s`` is ``shift`` times the ratio of the mean stiffness and mass diagonals.
+    """
+    n = mesh.num_nodes
+    k = E.reduced_rest_stiffness(mesh, PartReduction.identity(mesh).basis)
+    mass = np.repeat(mesh.lumped_masses(), 3)
+    s = shift * float(np.mean(np.diag(k))) / float(np.mean(mass))
+    rhs = np.zeros((3 * n, len(nodes) * len(dirs)))
+    for j, node in enumerate(nodes):
+        for i, d in enumerate(dirs):
+            rhs[3 * node + d, j * len(dirs) + i] = 1.0
+    return np.linalg.solve(k + s * np.diag(mass), rhs).reshape(n, 3, -1)
+
+
+def enriched(red: PartReduction, mesh, extra: list[np.ndarray]) -> PartReduction:
+    """``red``'s basis plus ``extra`` modes (orthonormalized), every element at weight 1."""
+    return PartReduction(orthonormal_basis([red.basis, *extra]), np.arange(mesh.num_tets), np.ones(mesh.num_tets),
+                         red.mesh_key, {})
+
+
+def interfaces(leg: PartReduction, dsk: PartReduction, full20: dict, seconds: float = 2.0) -> dict:
+    """The two-leg animation's error with bases enriched at the tie nodes and soles (all elements)."""
+    lm, dm = crawler_meshes(LegGeometry())
+    leg_ties = static_modes(lm, lm.node_sets["attach"])
+    slots = np.concatenate([dm.node_sets[f"slot{k}"] for k in range(8)])
+    contact = lm.node_sets["contact"]
+    sole = contact[lm.nodes[contact, 2] < lm.nodes[:, 2].min() + 0.5]  # the bottom face
+    variants = {
+        "shipped": (leg, dsk),
+        "all_elements": (enriched(leg, lm, []), enriched(dsk, dm, [])),
+        "leg_tie_modes": (enriched(leg, lm, [leg_ties]), enriched(dsk, dm, [])),
+        "leg_and_disk_tie_modes": (enriched(leg, lm, [leg_ties]), enriched(dsk, dm, [static_modes(dm, slots)])),
+        "full_order_disk": (enriched(leg, lm, []), PartReduction.identity(dm)),
+    }
+    disk_ties = variants["leg_and_disk_tie_modes"][1]
+    variants["tie_modes_and_sole_z_modes"] = (enriched(leg, lm, [leg_ties, static_modes(lm, sole, (2,))]), disk_ties)
+    variants["tie_modes_and_sole_xyz_modes"] = (enriched(leg, lm, [leg_ties, static_modes(lm, sole)]), disk_ties)
+    design, nreg, targets = br.animations(20.0)["two_legs_90deg"]
+    n = int(round(seconds / SimParams().dt)) // 5
+    full = {k: v[:n] for k, v in full20["two_legs_90deg"].items()}
+    out = {}
+    for key, (lr, dr) in variants.items():
+        c0 = time.process_time()
+        res = animate(design, nreg, targets, seconds, LegGeometry(), SimParams(), rate=br.RATE, every=5,
+                      model_cls=ReducedModel, leg_reduction=lr, disk_reduction=dr)
+        err = np.linalg.norm(full["positions"][: len(res["positions"])] - res["positions"], axis=2)
+        out[key] = br.metrics(full, res) | {
+            "leg_modes": lr.num_modes, "disk_modes": dr.num_modes, "cpu_s": time.process_time() - c0,
+            "disk_mean_l2_mm": float(err[:, : dm.num_nodes].mean()), "legs_mean_l2_mm": float(err[:, dm.num_nodes :].mean())}
+    return out
+
+
+def ties(leg: PartReduction, dsk: PartReduction, seconds: float = 0.3) -> dict:
+    """Full against reduced order over the two-leg animation's settling at three tie stiffnesses."""
+    design, nreg, targets = br.animations(20.0)["two_legs_90deg"]
+    dm = crawler_meshes(LegGeometry())[1]
+    out = {}
+    for k_att in (2.0e3, 2.0e4, 2.0e5):
+        prm = dataclasses.replace(SimParams(), attach_stiffness=k_att)
+        full = animate(design, nreg, targets, seconds, LegGeometry(), prm, rate=br.RATE, every=5)
+        res = animate(design, nreg, targets, seconds, LegGeometry(), prm, rate=br.RATE, every=5,
+                      model_cls=ReducedModel, leg_reduction=leg, disk_reduction=dsk)
+        err = np.linalg.norm(full["positions"] - res["positions"], axis=2)
+        nd = dm.num_nodes
+        out[f"k_att_{k_att:g}"] = br.metrics(full, res) | {
+            "disk_mean_l2_mm": float(err[:, :nd].mean()), "legs_mean_l2_mm": float(err[:, nd:].mean()),
+            "disk_z_full_mm": float(full["positions"][-1, :nd, 2].mean()),
+            "disk_z_reduced_mm": float(res["positions"][-1, :nd, 2].mean())}
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--stage", default="all")
     args = ap.parse_args()
-    full = br.run_full(6.0)
     leg, dsk = B.load_reductions(LegGeometry(), 0.0032, 0.001)
     path = br.OUT / "accuracy_diagnosis.json"
     report = json.loads(path.read_text()) if path.exists() else {}
@@ -116,6 +237,8 @@ def main() -> None:
         print(key, {k: round(v["rel_rms"] * 100, 2) for k, v in value.items()}, flush=True)
         path.write_text(json.dumps(report, indent=2))
 
+    if args.stage in ("all", "projection", "galerkin", "ecsw", "snapshots"):
+        full = br.run_full(6.0)
     if args.stage in ("all", "projection"):
         put("projection", projection(leg, dsk, full), "full trajectories projected onto the shipped bases")
         put("shipped", evaluate(leg, dsk, full), "shipped reduction (36 modes, 147 elements)")
@@ -136,6 +259,14 @@ def main() -> None:
             put(f"extra_designs_mode_{mt:g}", evaluate(*red, full),
                 f"default + 5 extra snapshot designs, mode tol {mt:g}, ECSW 400 states: {red[0].num_modes} modes, "
                 f"{len(red[0].elements)} elements")
+    if args.stage in ("all", "drift", "interfaces"):
+        full20 = br.run_full(20.0)
+    if args.stage in ("all", "drift"):
+        put("drift", drift(leg, dsk, full20), "shipped reduction, error without the horizontal drift / rigid motion")
+    if args.stage in ("all", "interfaces"):
+        put("interfaces", interfaces(leg, dsk, full20), "two legs, 2 s, every element at weight 1, enriched bases")
+    if args.stage in ("all", "ties"):
+        put("ties", ties(leg, dsk), "two legs, first 0.3 s, full and reduced order at three tie stiffnesses")
 
 
 if __name__ == "__main__":

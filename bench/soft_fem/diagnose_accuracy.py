@@ -69,19 +69,29 @@ def evaluate(leg: PartReduction, dsk: PartReduction, full: dict) -> dict:
     return out
 
 
+def project(sc, xf: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Full-order positions ``xf (T, N, 3)`` of scene ``sc`` projected part by part onto its bases.
+
+    Returns:
+        ``(projected positions (T, N, 3), node offset of each part (parts + 1,))``.
+    """
+    off = np.cumsum([0] + [p.mesh.num_nodes for p in sc.parts])
+    xp = np.empty_like(xf)
+    for i, p in enumerate(sc.parts):
+        loc = xf[:, off[i]:off[i + 1]] @ p.rotation
+        d = (loc - p.mesh.nodes[None]).reshape(len(xf), -1)
+        basis = p.reduction.basis.reshape(-1, p.reduction.num_modes)
+        xp[:, off[i]:off[i + 1]] = (p.mesh.nodes[None] + ((d @ basis) @ basis.T).reshape(loc.shape)) @ p.rotation.T
+    return xp, off
+
+
 def projection(leg: PartReduction, dsk: PartReduction, full: dict) -> dict:
     """Relative RMS error of the full trajectories projected part by part onto the bases."""
     out = {}
     for name, (design, _, _) in br.animations(6.0).items():
         sc = crawler_scene(design, LegGeometry(), None, leg, dsk)
         xf = full[name]["positions"]
-        off = np.cumsum([0] + [p.mesh.num_nodes for p in sc.parts])
-        xp = np.empty_like(xf)
-        for i, p in enumerate(sc.parts):
-            loc = xf[:, off[i]:off[i + 1]] @ p.rotation
-            d = (loc - p.mesh.nodes[None]).reshape(len(xf), -1)
-            basis = p.reduction.basis.reshape(-1, p.reduction.num_modes)
-            xp[:, off[i]:off[i + 1]] = (p.mesh.nodes[None] + ((d @ basis) @ basis.T).reshape(loc.shape)) @ p.rotation.T
+        xp, _ = project(sc, xf)
         disp = np.sqrt(np.mean(np.sum((xf - xf[0]) ** 2, axis=2)))
         out[name] = {"rel_rms": float(np.sqrt(np.mean(np.sum((xf - xp) ** 2, axis=2))) / disp)}
     return out
@@ -193,7 +203,21 @@ def interfaces(leg: PartReduction, dsk: PartReduction, full20: dict, seconds: fl
     design, nreg, targets = br.animations(20.0)["two_legs_90deg"]
     n = int(round(seconds / SimParams().dt)) // 5
     full = {k: v[:n] for k, v in full20["two_legs_90deg"].items()}
-    out = {}
+    sc = crawler_scene(design, LegGeometry(), None, leg, dsk)
+    xp, off = project(sc, full["positions"])
+
+    def tie_gaps(x: np.ndarray) -> np.ndarray:
+        return np.stack([np.linalg.norm(x[:, off[a] + na] - x[:, off[b] + nb], axis=1)
+                         for a, na, b, nb in sc.attachments], axis=1)
+
+    gf, gp = tie_gaps(full["positions"]), tie_gaps(xp)
+    out = {"projection": {
+        "rel_rms": float(np.sqrt(np.mean(np.sum((full["positions"] - xp) ** 2, axis=2)))) /
+        br.metrics(full, full)["motion_rms_mm"],
+        "part_rms_mm": [float(np.sqrt(np.mean(np.sum((full["positions"] - xp)[:, off[i]:off[i + 1]] ** 2, axis=2))))
+                        for i in range(len(sc.parts))],
+        "tie_gap_full_mm": [float(gf.mean()), float(gf.max())],
+        "tie_gap_projected_mm": [float(gp.mean()), float(gp.max())]}}
     for key, (lr, dr) in variants.items():
         c0 = time.process_time()
         res = animate(design, nreg, targets, seconds, LegGeometry(), SimParams(), rate=br.RATE, every=5,
@@ -201,7 +225,8 @@ def interfaces(leg: PartReduction, dsk: PartReduction, full20: dict, seconds: fl
         err = np.linalg.norm(full["positions"][: len(res["positions"])] - res["positions"], axis=2)
         out[key] = br.metrics(full, res) | {
             "leg_modes": lr.num_modes, "disk_modes": dr.num_modes, "cpu_s": time.process_time() - c0,
-            "disk_mean_l2_mm": float(err[:, : dm.num_nodes].mean()), "legs_mean_l2_mm": float(err[:, dm.num_nodes :].mean())}
+            "disk_mean_l2_mm": float(err[:, : dm.num_nodes].mean()),
+            "legs_mean_l2_mm": float(err[:, dm.num_nodes :].mean())}
     return out
 
 

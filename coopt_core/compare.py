@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import math
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -83,7 +84,7 @@ def compare(dirs: Sequence[Path], out: Path | None = None) -> str:
             **{"space": first.get("space"), "sim": first.get("sim"), "algorithm": first.get("algorithm")},
             **dict(zip(varying, key)),
             "score": first.get("score_name", "score"),
-            "mean": mean, "std": std, "runs": len(members),
+            "mean": mean, "std": std, "runs": len(members), "_scores": scores,
             "seeds": ",".join(str(s.get("seed")) for s in summaries),
             "wall_time_s": sum(float(s.get("wall_time_s", 0)) for s in summaries) / max(1, len(summaries)),
             "_members": members,
@@ -110,30 +111,67 @@ def compare(dirs: Sequence[Path], out: Path | None = None) -> str:
     return table
 
 
+def plot_labels(rows: list[dict[str, Any]], varying: list[str]) -> list[str]:
+    """Short names of the groups: the algorithm, then the settings that tell its groups apart.
+
+    A varying key is shown for a row only if it is set there and differs between groups of the same
+    algorithm (``algorithm.warmup_steps`` next to ``fixed_design`` or a key every ``coopt`` group shares
+    would only be noise).
+    """
+    labels = []
+    for row in rows:
+        same = [r for r in rows if r["algorithm"] == row["algorithm"]]
+        parts = [f"{k.split('.')[-1]}={row.get(k)}" for k in varying
+                 if k not in ("algorithm", "algorithm.name") and str(row.get(k)) != "None"
+                 and len({str(r.get(k)) for r in same}) > 1]
+        labels.append(textwrap.fill(", ".join([str(row["algorithm"]), *parts]), 38))
+    return labels
+
+
+def _curves(members: list[Path]) -> list[tuple[str, list[float], list[float]]]:
+    """``(metric, progress, values)`` of each run's training curve (``return_mean``, else ``loss``)."""
+    out = []
+    for member in members:
+        recs = list(read_metrics(member / "metrics.jsonl"))
+        key = next((k for k in ("return_mean", "loss") if any(k in r for r in recs)), None)
+        if key is not None:
+            out.append((key, [r.get("progress", r["iteration"]) for r in recs if key in r],
+                        [r[key] for r in recs if key in r]))
+    return out
+
+
 def _plot(rows: list[dict[str, Any]], varying: list[str], path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (ax_bar, ax_curve) = plt.subplots(1, 2, figsize=(11, 3.8))
-    labels = [", ".join(f"{k.split('.')[-1]}={row.get(k)}" for k in varying) or str(row["algorithm"]) for row in rows]
-    ax_bar.barh(range(len(rows)), [r["mean"] for r in rows], xerr=[r["std"] for r in rows], color="#4c72b0")
-    ax_bar.set_yticks(range(len(rows)), labels, fontsize=8)
+    labels = plot_labels(rows, varying)
+    curves = [_curves(row["_members"]) for row in rows]
+    has_curves = any(curves)
+    height = max(2.6, 0.75 * len(rows) + 1.4)
+    fig, axes = plt.subplots(1, 2 if has_curves else 1, figsize=(11 if has_curves else 6.5, height), squeeze=False)
+    ax_bar = axes[0, 0]
+    ys = range(len(rows))
+    ax_bar.barh(ys, [r["mean"] for r in rows], xerr=[r["std"] for r in rows], color="#9db4d6", capsize=3,
+                label="mean ± std")
+    for y, row in zip(ys, rows):  # every seed's score, so the spread is visible
+        ax_bar.scatter(row["_scores"], [y] * len(row["_scores"]), color="#1f3b70", s=18, zorder=3,
+                       label="one seed" if y == 0 else None)
+        ax_bar.annotate(f"{row['mean']:.4g}", (row["mean"], y), xytext=(4, 8), textcoords="offset points",
+                        fontsize=8)
+    ax_bar.set_yticks(list(ys), labels, fontsize=8)
     ax_bar.invert_yaxis()
-    ax_bar.set_xlabel(f"final {rows[0]['score']} (mean ± std over seeds)")
-    for row, label in zip(rows, labels):
-        for i, member in enumerate(row["_members"]):
-            recs = list(read_metrics(member / "metrics.jsonl"))
-            key = next((k for k in ("return_mean", "loss") if any(k in r for r in recs)), None)
-            if key is None:
-                continue
-            xs = [r.get("progress", r["iteration"]) for r in recs if key in r]
-            ys = [r[key] for r in recs if key in r]
-            ax_curve.plot(xs, ys, lw=1, alpha=0.8, label=label if i == 0 else None)
-            ax_curve.set_ylabel(key)
-    ax_curve.set_xlabel("progress")
-    if ax_curve.lines:
+    ax_bar.set_xlabel(f"final {rows[0]['score']} over seeds")
+    ax_bar.legend(fontsize=7, loc="lower right", bbox_to_anchor=(1.0, 1.0), ncol=2, frameon=False)
+    if has_curves:
+        ax_curve = axes[0, 1]
+        for k, (label, runs) in enumerate(zip(labels, curves)):
+            for i, (key, xs, vals) in enumerate(runs):
+                name = label.replace("\n", " ") if i == 0 else None
+                ax_curve.plot(xs, vals, lw=1, alpha=0.8, color=f"C{k}", label=name)
+                ax_curve.set_ylabel(key)
+        ax_curve.set_xlabel("progress")
         ax_curve.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

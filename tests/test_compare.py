@@ -31,3 +31,17 @@ def test_component_seeds_do_not_split_groups(tmp_path: Path) -> None:
     assert cells["coopt"][5:9] == ["2", "1", "2", "0,1"]  # mean and std of 1 and 3 over two seeds
     assert cells["fixed_design"][5:9] == ["5", "0", "1", "0"]
     assert (tmp_path / "compare.md").exists()
+
+
+def test_plot_labels_name_the_algorithm_and_only_the_settings_that_separate_its_groups() -> None:
+    from coopt_core.compare import plot_labels
+
+    varying = ["algorithm.name", "algorithm.warmup_steps", "distribution.lr"]
+    rows = [
+        {"algorithm": "coopt", "algorithm.name": "coopt", "algorithm.warmup_steps": "300", "distribution.lr": "0.3"},
+        {"algorithm": "coopt", "algorithm.name": "coopt", "algorithm.warmup_steps": "300", "distribution.lr": "0.1"},
+        {"algorithm": "fixed_design", "algorithm.name": "fixed_design", "algorithm.warmup_steps": "None",
+         "distribution.lr": "0.1"},
+    ]
+    # warmup_steps is shared by both coopt groups and unset for fixed_design; only lr tells coopt's groups apart
+    assert plot_labels(rows, varying) == ["coopt, lr=0.3", "coopt, lr=0.1", "fixed_design"]

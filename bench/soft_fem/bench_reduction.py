@@ -2,8 +2,9 @@
 the wall time of a 20-s episode of a 6-leg reduced robot on one core.
 
 Usage:
-    python bench/soft_fem/bench_reduction.py [--seconds 6] [--stage all|full|grid|episode|speed]
+    python bench/soft_fem/bench_reduction.py [--seconds 6] [--stage all|full|grid|episode|speed|profile]
 
+``profile`` shows where a 20-s 6-leg episode spends its time (cProfile, own time per function).
 ``speed`` times full and reduced order back to back in one process (CPU time of the steps, each
 animation), the fair ratio on a shared machine; ``grid`` reports wall-time ratios against the
 cached full-order runs, whose wall times were measured when those runs were made.
@@ -113,33 +114,67 @@ def run_reduced(seconds: float, mode_tol: float, hyper_tol: float, tangent_every
     return out
 
 
-def episode_time(repeats: int = 3) -> dict:
+def episode_env(tangent_every: int = 1):
+    """The 6-leg crawler (design 1, 2, 3, 0, 1, 2, 3, 0) as a reduced-order episode environment."""
     from coopt_soft_fem.simulator import SoftFemSimulator
     from coopt_soft_fem.space import SoftCrawlerSpace
     from coopt_soft_fem.task import CrawlTask
 
+    sim = SoftFemSimulator(tangent_every=tangent_every)
+    space, task = SoftCrawlerSpace(), CrawlTask()
+    space.name, task.name = "soft_crawler", "crawl"
+    return sim.make_env(space, (1, 2, 3, 0, 1, 2, 3, 0), task)
+
+
+def run_episode(env, rng) -> float:
+    """One 20-s episode under uniformly random pressure targets; returns the return (cm)."""
+    env.reset()
+    done, ret = False, 0.0
+    while not done:
+        _, r, term, trunc, _ = env.step(rng.uniform(0, 90, 3))
+        ret += r
+        done = term or trunc
+    return ret
+
+
+def episode_time(repeats: int = 3) -> dict:
     res = {}
     for te in (1, 4):
-        sim = SoftFemSimulator(tangent_every=te)
-        space, task = SoftCrawlerSpace(), CrawlTask()
-        space.name, task.name = "soft_crawler", "crawl"
-        env = sim.make_env(space, (1, 2, 3, 0, 1, 2, 3, 0), task)
+        env = episode_env(te)
         rng = np.random.default_rng(0)
         walls, cpus = [], []
         for _ in range(repeats):
-            env.reset()
             t0, c0 = time.time(), time.process_time()
-            done, ret = False, 0.0
-            while not done:
-                _, r, term, trunc, _ = env.step(rng.uniform(0, 90, 3))
-                ret += r
-                done = term or trunc
+            ret = run_episode(env, rng)
             walls.append(time.time() - t0)
             cpus.append(time.process_time() - c0)
         res[f"tangent_every_{te}"] = {"wall_s": walls, "cpu_s": cpus, "return_cm": ret, "load": os.getloadavg()[0]}
         print(f"20-s episode, 6 legs, tangent_every={te}: wall {np.round(walls, 2)} s, CPU {np.round(cpus, 2)} s, "
               f"load {os.getloadavg()[0]:.2f}", flush=True)
     return res
+
+
+def profile_episode(top: int = 12) -> dict:
+    """Where a 20-s 6-leg episode spends its time: shares of the profiled time by function (cProfile)."""
+    import cProfile
+    import pstats
+
+    env, rng = episode_env(), np.random.default_rng(0)
+    run_episode(env, rng)  # compile / load the kernels first
+    c0 = time.process_time()
+    run_episode(env, rng)
+    cpu = time.process_time() - c0
+    prof = cProfile.Profile()
+    prof.runcall(run_episode, env, rng)
+    stats = pstats.Stats(prof).stats  # type: ignore[attr-defined]
+    total = sum(v[2] for v in stats.values())
+    rows = sorted(((v[2], f"{Path(k[0]).name}:{k[2]}") for k, v in stats.items()), reverse=True)[:top]
+    shares = {name: t / total for t, name in rows}
+    print(f"20-s episode, 6 legs: {cpu:.2f} s CPU unprofiled (load {os.getloadavg()[0]:.2f}); own-time shares:",
+          flush=True)
+    for name, share in shares.items():
+        print(f"  {share * 100:5.1f}%  {name}", flush=True)
+    return {"cpu_s": cpu, "own_time_share": shares, "load": os.getloadavg()[0]}
 
 
 def _step_cpu(model, nreg: int, targets, seconds: float, reps: int = 1) -> float:
@@ -191,9 +226,13 @@ def main() -> None:
     # the 6-s runs are the reference report; other durations get their own file
     report_path = OUT / ("reduction.json" if args.seconds == 6.0 else f"reduction_{args.seconds:g}s.json")
     report = json.loads(report_path.read_text()) if report_path.exists() else {}
-    report["load_at_start"] = os.getloadavg()[0]
+    if args.stage == "all":  # single stages keep the full run's record and store their own load
+        report["load_at_start"] = os.getloadavg()[0]
     if args.stage in ("all", "episode"):
         report["episode"] = episode_time()
+        report_path.write_text(json.dumps(report, indent=2))
+    if args.stage == "profile":
+        report["episode_profile"] = profile_episode()
         report_path.write_text(json.dumps(report, indent=2))
     if args.stage in ("all", "speed"):
         report["speed_cpu"] = speed_ratio(args.seconds)

@@ -1,7 +1,7 @@
 #!/bin/bash
 # Co-optimization against the default design (and, optionally, the per-design searches) on the
-# Roboschool Hopper, level ground, at one budget and several seeds: one core per run, two runs at a
-# time from a queue, so both cores stay busy.
+# Roboschool Hopper, level ground, at one budget and several seeds: one core per run, PARALLEL runs
+# (default 2) at a time from a queue, so both cores stay busy.
 #   bash bench/rl/hopper_coopt_vs_default.sh OUT_DIR [STEPS=3000000] [SEEDS="0 1 2"] [OVERRIDE ...]
 #   METHODS="random_search bayesopt" bash bench/rl/hopper_coopt_vs_default.sh OUT_DIR ...
 #   coopt compare OUT_DIR/*_s*                   (the table)
@@ -13,6 +13,7 @@ OUT=$(realpath -m "${1:-runs/hopper_coopt_vs_default}")
 STEPS=${2:-3000000}
 SEEDS=${3:-0 1 2}
 METHODS=${METHODS:-coopt fixed_design}
+PARALLEL=${PARALLEL:-2}
 shift $(( $# < 3 ? $# : 3 ))
 mkdir -p "$OUT"
 export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 MUJOCO_GL=${MUJOCO_GL:-osmesa}
@@ -30,5 +31,5 @@ for s in $SEEDS; do
     echo "coopt run $COMMON ${ARGS[$m]} $EXTRA seed=$s hydra.run.dir=$OUT/${m}_s$s > $OUT/${m}_s$s.log 2>&1" >> "$OUT/jobs.txt"
   done
 done
-tr '\n' '\0' < "$OUT/jobs.txt" | xargs -0 -P 2 -I{} bash -c "{}"
+tr '\n' '\0' < "$OUT/jobs.txt" | xargs -0 -P "$PARALLEL" -I{} bash -c "{}"
 coopt compare "$OUT"/*_s* --out "$OUT"

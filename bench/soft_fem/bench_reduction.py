@@ -79,8 +79,9 @@ def metrics(full: dict, red: dict) -> dict:
             "distance_rel_err": abs(dist_r - dist_f) / max(abs(dist_f), 1e-9)}
 
 
-def run_full(seconds: float) -> dict:
-    path = cache_dir() / f"bench_full_{seconds:g}s.npz"
+def run_full(seconds: float, tie: str = "nodes") -> dict:
+    """The four animations at full order (cached; ``tie`` as in ``crawler_scene``)."""
+    path = cache_dir() / f"bench_full_{seconds:g}s{'' if tie == 'nodes' else '_' + tie}.npz"
     if path.exists():
         with np.load(path) as z:
             return json.loads(str(z["meta"])) | {k: {"positions": z[f"{k}_pos"], "centre": z[f"{k}_ctr"]}
@@ -88,7 +89,7 @@ def run_full(seconds: float) -> dict:
     out, meta = {}, {}
     for name, (design, nreg, targets) in animations(seconds).items():
         t0 = time.time()
-        res = animate(design, nreg, targets, seconds, LegGeometry(), SimParams(), rate=RATE, every=5)
+        res = animate(design, nreg, targets, seconds, LegGeometry(), SimParams(), rate=RATE, every=5, tie=tie)
         wall = time.time() - t0
         print(f"full {name}: {wall:.1f} s wall for {seconds} s{' UNSTABLE' if res['unstable'] else ''}", flush=True)
         out[name] = {"positions": res["positions"], "centre": res["centre"]}

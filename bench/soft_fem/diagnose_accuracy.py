@@ -23,6 +23,13 @@ Stages on the cached 20-s full-order animations (``bench_reduction.py --stage fu
 - ``ties``: the first 0.3 s of the two-leg animation, full and reduced order (about 10 CPU-s of
   full order), at three tie stiffnesses.
 
+Another physics (cached in ``$COOPT_SOFT_FEM_CACHE``; the slow halves run side by side as stages
+``root_ties_snapshots`` and ``root_ties_full``):
+
+- ``root_ties``: legs tied to the disk over their whole root block (``crawler_scene(tie="root")``)
+  instead of 4 nodes: snapshots, POD and ECSW redone with the default recipe, errors on the four
+  6-s animations against the full model with the same ties.
+
 Writes ``bench/soft_fem/results/accuracy_diagnosis.json``.
 """
 
@@ -57,12 +64,12 @@ EXTRA_DESIGNS = [((1, 0, 0, 0, 0, 0, 0, 0), 0.5), ((1, 0, 0, 2, 0, 0, 0, 0), 0.5
                  ((1, 2, 0, 3, 0, 4, 5, 0), 0.15), ((1, 2, 3, 0, 0, 0, 0, 0), 0.35)]
 
 
-def evaluate(leg: PartReduction, dsk: PartReduction, full: dict) -> dict:
+def evaluate(leg: PartReduction, dsk: PartReduction, full: dict, tie: str = "nodes") -> dict:
     """Relative RMS node error (and distances) of a reduction on the four 6-s animations."""
     out = {}
     for name, (design, nreg, targets) in br.animations(6.0).items():
         res = animate(design, nreg, targets, 6.0, LegGeometry(), SimParams(), rate=br.RATE, every=5,
-                      model_cls=ReducedModel, leg_reduction=leg, disk_reduction=dsk)
+                      model_cls=ReducedModel, leg_reduction=leg, disk_reduction=dsk, tie=tie)
         m = br.metrics(full[name], res)
         out[name] = {"rel_rms": m["rel_rms"], "distance_full_cm": m["distance_full_cm"],
                      "distance_reduced_cm": m["distance_reduced_cm"]}
@@ -249,6 +256,32 @@ def ties(leg: PartReduction, dsk: PartReduction, seconds: float = 0.3) -> dict:
     return out
 
 
+def root_tie_snapshots() -> dict:
+    """The default snapshot designs at full order with every leg held by its root block (cached)."""
+    path = B.cache_dir() / "snapshots_root_ties.npz"
+    if path.exists():
+        with np.load(path) as z:
+            return {"leg": z["leg"], "disk": z["disk"]}
+    t0 = time.process_time()
+    snaps = B.collect_snapshots(LegGeometry(), 343.5, 600.0, tie="root")
+    print(f"root-tie snapshots: {time.process_time() - t0:.0f} s CPU", flush=True)
+    np.savez_compressed(path, **snaps)
+    return snaps
+
+
+def root_ties() -> dict:
+    """Legs held by their root block (``tie="root"``): reduction from its own snapshots (default
+    recipe and tolerances), errors on the four 6-s animations against the full model with the same ties."""
+    snaps, full = root_tie_snapshots(), br.run_full(6.0, tie="root")
+    lm, dm = crawler_meshes(LegGeometry())
+    leg, dsk = B.reduce_part(lm, snaps["leg"], 0.0032, 0.001), B.reduce_part(dm, snaps["disk"], 0.0032, 0.001)
+    out = evaluate(leg, dsk, full, tie="root")
+    for v in out.values():
+        v.update(leg_modes=leg.num_modes, leg_elements=len(leg.elements), disk_modes=dsk.num_modes,
+                 disk_elements=len(dsk.elements))
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--stage", default="all")
@@ -292,6 +325,12 @@ def main() -> None:
         put("interfaces", interfaces(leg, dsk, full20), "two legs, 2 s, every element at weight 1, enriched bases")
     if args.stage in ("all", "ties"):
         put("ties", ties(leg, dsk), "two legs, first 0.3 s, full and reduced order at three tie stiffnesses")
+    if args.stage == "root_ties_snapshots":  # the slow halves of root_ties, to run side by side
+        root_tie_snapshots()
+    if args.stage == "root_ties_full":
+        br.run_full(6.0, tie="root")
+    if args.stage in ("all", "root_ties"):
+        put("root_ties", root_ties(), "legs tied over their root block: own snapshots, default tolerances, 6 s")
 
 
 if __name__ == "__main__":

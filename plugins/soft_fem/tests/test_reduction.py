@@ -68,16 +68,18 @@ def test_gray_code_is_hamiltonian_path():
     assert all(np.abs(a - b).sum() == 1 for a, b in zip(verts, verts[1:]))
 
 
-def _identity_scene(design, params):
+def _identity_scene(design, params, tie="nodes"):
     leg, dsk = crawler_meshes(TINY)
-    return crawler_scene(design, TINY, params, PartReduction.identity(leg), PartReduction.identity(dsk))
+    return crawler_scene(design, TINY, params, PartReduction.identity(leg), PartReduction.identity(dsk), tie=tie)
 
 
-def test_all_modes_all_elements_reproduce_full_model():
+@pytest.mark.parametrize("tie", ["nodes", "root"])
+def test_all_modes_all_elements_reproduce_full_model(tie):
     design = (1, 0, 0, 2, 0, 0, 0, 0)
     # Off the floor (no contact switching): agreement to round-off, with pressure, ties and damping.
     prm = SimParams(contact=ContactParams(floor_z=-1000.0))
-    full, red = FullModel(crawler_scene(design, TINY, prm)), ReducedModel(_identity_scene(design, prm))
+    full = FullModel(crawler_scene(design, TINY, prm, tie=tie))
+    red = ReducedModel(_identity_scene(design, prm, tie))
     for k in range(12):
         p = np.array([300.0 * min(1.0, k / 6), 100.0, 0.0])
         assert full.step(p) and red.step(p)
@@ -86,11 +88,39 @@ def test_all_modes_all_elements_reproduce_full_model():
     assert np.abs(full.positions() - red.positions()).max() < 1e-8 * scale
     # On the floor with friction: equal up to contact active-set round-off.
     prm = SimParams()
-    full, red = FullModel(crawler_scene(design, TINY, prm)), ReducedModel(_identity_scene(design, prm))
+    full = FullModel(crawler_scene(design, TINY, prm, tie=tie))
+    red = ReducedModel(_identity_scene(design, prm, tie))
     for k in range(25):
         p = np.array([300.0 * min(1.0, k / 10), 0.0, 0.0])
         assert full.step(p) and red.step(p)
     assert np.abs(full.positions() - red.positions()).max() < 1e-2
+
+
+def test_root_ties_embed_the_leg_root_in_the_disk_and_resist_only_deformation():
+    leg, dsk = crawler_meshes(TINY)
+    sc = crawler_scene((0, 0, 1, 0, 0, 0, 0, 0), TINY, SimParams(contact=ContactParams(floor_z=-1000.0)), tie="root")
+    ties = sc.ties()
+    assert len(ties) == len(leg.node_sets["root_block"]) > len(leg.node_sets["attach"])
+    rest = [p.rest_world() for p in sc.parts]
+    for t in ties:  # each tied leg node sits at its disk point, with weights summing to 1
+        point = np.asarray(t.weights_b) @ rest[0][list(t.nodes_b)]
+        np.testing.assert_allclose(point, rest[1][t.node_a], atol=1e-9)
+        assert sum(t.weights_b) == pytest.approx(1.0)
+    model = FullModel(sc)
+    zero_p = np.zeros(sc.n_regulators)
+    # a rigid motion of the whole robot stretches no tie: same forces as at rest (gravity), rotated
+    rot = slot_rotation(1) @ np.array([[1.0, 0, 0], [0, np.cos(0.3), -np.sin(0.3)], [0, np.sin(0.3), np.cos(0.3)]])
+    moved = model.rest @ rot.T + np.array([3.0, -2.0, 5.0])
+    tie_f = lambda x: -sc.params.attach_stiffness * (model.tie_j.T @ (model.tie_j @ x - model.tie_d0))  # noqa: E731
+    assert np.abs(tie_f(moved)).max() < 1e-6 * sc.params.attach_stiffness
+    # pulling the disk sideways loads the leg's root block, not only four nodes
+    shifted = model.rest.copy()
+    shifted[: dsk.num_nodes, 0] += 0.01
+    f_leg = tie_f(shifted)[dsk.num_nodes:]
+    assert (np.abs(f_leg[:, 0]) > 1e-9).sum() == len(ties)
+    assert model.forces(model.rest, np.zeros_like(model.rest), zero_p).shape == model.rest.shape
+    with pytest.raises(ValueError, match="valid: nodes, root"):
+        crawler_scene((1, 0, 0, 0, 0, 0, 0, 0), TINY, tie="glue")
 
 
 @pytest.fixture(scope="module")

@@ -93,6 +93,27 @@ class TetMesh:
         h.update(repr(round(self.mass, 12)).encode())
         return h.hexdigest()[:16]
 
+    def locate(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The element holding each point and the point's barycentric coordinates in it.
+
+        A point outside the mesh (e.g. just past a faceted boundary) gets the element it is least
+        outside of, so its coordinates extrapolate slightly (they still sum to 1).
+
+        Args:
+            points: ``(k, 3)`` positions in the mesh's frame.
+
+        Returns:
+            ``(node indices (k, 4), weights (k, 4))``.
+        """
+        pts = np.asarray(points, dtype=float).reshape(-1, 3)
+        x = self.nodes[self.tets]  # (ne, 4, 3)
+        edges = (x[:, 1:] - x[:, :1]).transpose(0, 2, 1)  # (ne, 3, 3): columns x_i - x_0
+        rel = pts[:, None, :] - x[None, :, 0]  # (k, ne, 3)
+        lam = np.linalg.solve(edges[None], rel[..., None])[..., 0]  # (k, ne, 3)
+        bary = np.concatenate([1.0 - lam.sum(-1, keepdims=True), lam], axis=-1)  # (k, ne, 4)
+        best = np.argmax(bary.min(-1), axis=1)
+        return self.tets[best], bary[np.arange(len(pts)), best]
+
     def transformed(self, rotation: np.ndarray, translation: np.ndarray | None = None) -> TetMesh:
         """A copy with nodes mapped by ``x -> R x + t``."""
         t = np.zeros(3) if translation is None else np.asarray(translation, dtype=float)
@@ -310,7 +331,8 @@ def pneunet_leg(geom: LegGeometry | None = None, mass: float = LEG_MASS) -> TetM
 
     Node set
     ``"attach"`` holds 4 root nodes (mid-root, y = +-width/2, the disk's two faces) that coincide
-    with nodes of :func:`disk`; ``"tip"`` the nodes of the tip face.
+    with nodes of :func:`disk`; ``"root_block"`` every node of the root segment between the disk's
+    faces (the part of the leg inside the disk); ``"tip"`` the nodes of the tip face.
     """
     g = geom or LegGeometry()
     xs, ys, zs = g.lines()
@@ -327,6 +349,8 @@ def pneunet_leg(geom: LegGeometry | None = None, mass: float = LEG_MASS) -> TetM
     mesh.node_sets["attach"] = np.array([_nearest(mesh.nodes, t) for t in targets])
     mesh.node_sets["tip"] = np.nonzero(np.abs(mesh.nodes[:, 0] - xs[-1]) < 1e-9)[0]
     mesh.node_sets["root"] = np.nonzero(np.abs(mesh.nodes[:, 0] - xs[0]) < 1e-9)[0]
+    inside = (mesh.nodes[:, 0] <= xs[2] + 1e-9) & (mesh.nodes[:, 2] >= z0 - 1e-9) & (mesh.nodes[:, 2] <= z1 + 1e-9)
+    mesh.node_sets["root_block"] = np.nonzero(inside)[0]
     return mesh
 
 

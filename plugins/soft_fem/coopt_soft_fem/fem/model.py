@@ -104,9 +104,10 @@ class FullModel(ModelBase):
         self.face_reg = np.concatenate(face_reg) if face_reg else np.zeros(0, dtype=np.int64)
         self.contact_nodes = np.unique(np.concatenate(contact))
         self.fixed_nodes = np.unique(np.concatenate(fixed))
-        att = np.array([(self.offsets[a] + na, self.offsets[b] + nb) for a, na, b, nb in scene.attachments],
-                       dtype=np.int64).reshape(-1, 2)
-        self.att = att
+        rows, cols, vals = scene.tie_matrix(self.offsets)
+        self.n_ties = len(scene.attachments)
+        self.tie_j = sp.csr_matrix((vals, (rows, cols)), shape=(self.n_ties, n))
+        self.tie_d0 = self.tie_j @ self.rest  # stretch at rest (zero for coincident nodes)
         self.gravity = self.mass[:, None] * np.asarray(prm.gravity)[None, :]
         self._build_pattern()
         self.reset()
@@ -132,16 +133,11 @@ class FullModel(ModelBase):
         else:
             prn = pcn = np.zeros(0, dtype=np.int64)
         self._pr_r, self._pr_c = block_entries(prn, pcn)
-        if len(self.att):
-            a, b = self.att[:, 0], self.att[:, 1]
-            arn, acn = np.concatenate([a, b, a, b]), np.concatenate([a, b, b, a])
-        else:
-            arn = acn = np.zeros(0, dtype=np.int64)
+        jtj = (self.tie_j.T @ self.tie_j).tocoo()  # node-level J^T J; the tangent is k J^T J x I_3
         i3 = np.arange(3)
-        ar = (3 * arn[:, None] + i3).ravel()
-        self._att_r, self._att_c = ar, (3 * acn[:, None] + i3).ravel()
-        sign = np.concatenate([np.ones(2 * len(self.att)), -np.ones(2 * len(self.att))])
-        self._att_v = np.repeat(sign, 3) * self.scene.params.attach_stiffness
+        self._att_r = (3 * jtj.row[:, None] + i3).ravel()
+        self._att_c = (3 * jtj.col[:, None] + i3).ravel()
+        self._att_v = np.repeat(jtj.data, 3) * self.scene.params.attach_stiffness
         nd = 3 * self.n
         diag = np.arange(nd)
         rows = np.concatenate([self._el_r, self._pr_r, self._att_r, diag])
@@ -197,10 +193,8 @@ class FullModel(ModelBase):
         f[cn, 2] += cs.force_z
         if with_friction:
             f[cn, :2] -= friction_coefficient(v[cn, :2], cs.fn, prm.contact)[:, None] * v[cn, :2]
-        if len(self.att):
-            d = x[self.att[:, 0]] - x[self.att[:, 1]]
-            np.add.at(f, self.att[:, 0], -prm.attach_stiffness * d)
-            np.add.at(f, self.att[:, 1], prm.attach_stiffness * d)
+        if self.n_ties:
+            f -= prm.attach_stiffness * (self.tie_j.T @ (self.tie_j @ x - self.tie_d0))
         if not tangent:
             return f, None
         return f, (rot, p_face, cs)
@@ -213,7 +207,7 @@ class FullModel(ModelBase):
         if len(self.faces):
             _, _, blocks = pressure_jacobian_blocks(x, self.faces, p_face)
             kother += np.bincount(self._pos_pr, weights=-blocks.ravel(), minlength=self._nnz)
-        if len(self.att):
+        if self.n_ties:
             kother += np.bincount(self._pos_att, weights=self._att_v, minlength=self._nnz)
         kdiag = np.zeros((self.n, 3))
         kdiag[self.contact_nodes, 2] = cs.kz

@@ -532,15 +532,18 @@ class ReducedModel(ModelBase):
             for g, i in enumerate(members):
                 self.where[i] = (gi, g)
         self.offsets = np.concatenate([[0], np.cumsum([p.mesh.num_nodes for p in scene.parts])]).astype(np.int64)
-        j = np.zeros((3 * len(scene.attachments), off))
-        d0 = np.zeros(3 * len(scene.attachments))
-        for r, (pa, na, pb, nb) in enumerate(scene.attachments):
-            (ga, ia), (gb, ib) = self.where[pa], self.where[pb]
-            xa, ja = self.groups[ga].world_rows(ia, na)
-            xb, jb = self.groups[gb].world_rows(ib, nb)
-            j[3 * r : 3 * r + 3, self.part_slices[pa]] += ja
-            j[3 * r : 3 * r + 3, self.part_slices[pb]] -= jb
-            d0[3 * r : 3 * r + 3] = xa - xb
+        ties = scene.ties()
+        j = np.zeros((3 * len(ties), off))  # stretch d = J q + d0 (J: the ties' rows in the bases)
+        d0 = np.zeros(3 * len(ties))
+        for r, t in enumerate(ties):
+            (ga, ia), (gb, ib) = self.where[t.part_a], self.where[t.part_b]
+            xa, ja = self.groups[ga].world_rows(ia, t.node_a)
+            j[3 * r : 3 * r + 3, self.part_slices[t.part_a]] += ja
+            d0[3 * r : 3 * r + 3] = xa
+            for nb, w in zip(t.nodes_b, t.weights_b):
+                xb, jb = self.groups[gb].world_rows(ib, nb)
+                j[3 * r : 3 * r + 3, self.part_slices[t.part_b]] -= w * jb
+                d0[3 * r : 3 * r + 3] -= w * xb
         k = prm.attach_stiffness
         self.k_att = k * j.T @ j
         self.f_att0 = -k * j.T @ d0
@@ -564,11 +567,11 @@ class ReducedModel(ModelBase):
     def _setup_arrow(self) -> None:
         """Use block elimination when part 0 is alone in its group, all other parts form one group
         (in order), and every tie joins part 0 to another part."""
-        att = self.scene.attachments
+        ties = self.scene.ties()
         n_parts = len(self.scene.parts)
         self.arrow = (n_parts > 1 and len(self.groups) == 2 and self.members[0] == [0]
                       and self.members[1] == list(range(1, n_parts))
-                      and all((a == 0) != (b == 0) for a, _, b, _ in att))
+                      and all((t.part_a == 0) != (t.part_b == 0) for t in ties))
         h2 = self.scene.params.dt ** 2
         if self.arrow:
             li, di = self.groups[1].idx, self.groups[0].idx[0]

@@ -64,14 +64,67 @@ class Part:
         return self.mesh.nodes @ np.asarray(self.rotation).T + np.asarray(self.translation)
 
 
+@dataclass(frozen=True)
+class Tie:
+    """A zero-length spring from a node of one part to a point of another part.
+
+    The point is a weighted sum of part ``b``'s nodes (the barycentric coordinates of a point inside
+    one of its elements, or a single node with weight 1), so the spring's stretch
+    ``x_a - sum_i w_i x_{b_i}`` is linear in the positions and a rigid motion of both parts leaves
+    it unchanged.
+
+    Attributes:
+        part_a: Part of the tied node.
+        node_a: The tied node (local index in ``part_a``).
+        part_b: Part holding the point.
+        nodes_b: Nodes of ``part_b`` spanning the point.
+        weights_b: Their weights (summing to 1).
+    """
+
+    part_a: int
+    node_a: int
+    part_b: int
+    nodes_b: tuple[int, ...]
+    weights_b: tuple[float, ...]
+
+
 @dataclass
 class Scene:
-    """Parts, attachments (``(part_a, node_a, part_b, node_b)``), regulator count and parameters."""
+    """Parts, attachments, regulator count and parameters.
+
+    ``attachments`` holds node-to-node ties ``(part_a, node_a, part_b, node_b)`` and
+    :class:`Tie` objects (node-to-point); :meth:`ties` gives all of them as :class:`Tie`.
+    """
 
     parts: list[Part]
-    attachments: list[tuple[int, int, int, int]] = field(default_factory=list)
+    attachments: list[tuple[int, int, int, int] | Tie] = field(default_factory=list)
     n_regulators: int = 1
     params: SimParams = field(default_factory=SimParams)
+
+    def ties(self) -> list[Tie]:
+        """Every attachment as a :class:`Tie`."""
+        return [a if isinstance(a, Tie) else Tie(int(a[0]), int(a[1]), int(a[2]), (int(a[3]),), (1.0,))
+                for a in self.attachments]
+
+    def tie_matrix(self, offsets: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The ties as a sparse node matrix ``J (ties x nodes)``: stretch ``d = J x - J x_rest``.
+
+        Args:
+            offsets: First global node index of each part.
+
+        Returns:
+            COO ``(rows, cols, values)`` of ``J``.
+        """
+        rows, cols, vals = [], [], []
+        for r, t in enumerate(self.ties()):
+            rows.append(r)
+            cols.append(offsets[t.part_a] + t.node_a)
+            vals.append(1.0)
+            for n, w in zip(t.nodes_b, t.weights_b):
+                rows.append(r)
+                cols.append(offsets[t.part_b] + n)
+                vals.append(-float(w))
+        return np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64), np.asarray(vals)
 
 
 def rot_z(angle: float) -> np.ndarray:

@@ -50,14 +50,17 @@ def reduction_key(geom: LegGeometry, mode_tol: float, hyper_tol: float, p_max: f
 
 
 def collect_snapshots(geom: LegGeometry, p_max: float, rate: float, params: SimParams | None = None,
-                      designs=None, every: int = 2, log=print) -> dict[str, np.ndarray]:
-    """Full-order hypercube animations of the snapshot designs; leg snapshots in the slot-0 frame."""
+                      designs=None, every: int = 2, log=print, **scene_kw) -> dict[str, np.ndarray]:
+    """Full-order hypercube animations of the snapshot designs; leg snapshots in the slot-0 frame.
+
+    ``scene_kw`` go to :func:`~coopt_soft_fem.fem.robot.crawler_scene` (e.g. ``tie``).
+    """
     legs, disks = [], []
     for design, hold in designs or SNAPSHOT_DESIGNS:
         n = max(design)
         targets, duration = hypercube_schedule(n, hold, p_max, rate)
         t0 = time.time()
-        out = animate(design, n, targets, duration, geom, params, rate=rate, every=every)
+        out = animate(design, n, targets, duration, geom, params, rate=rate, every=every, **scene_kw)
         log(f"  snapshots of {design}: {len(out['disk'])} states, {duration:.1f} s simulated in "
             f"{time.time() - t0:.0f} s{' (UNSTABLE, truncated)' if out['unstable'] else ''}")
         legs.append(out["leg"])

@@ -23,12 +23,14 @@ Stages on the cached 20-s full-order animations (``bench_reduction.py --stage fu
 - ``ties``: the first 0.3 s of the two-leg animation, full and reduced order (about 10 CPU-s of
   full order), at three tie stiffnesses.
 
-Another physics (cached in ``$COOPT_SOFT_FEM_CACHE``; the slow halves run side by side as stages
-``root_ties_snapshots`` and ``root_ties_full``):
+Tie modes (cached in ``$COOPT_SOFT_FEM_CACHE``; the slow halves of each run side by side as stages
+``<tie>_ties_snapshots`` and ``<tie>_ties_full``, about 9 and 13 CPU-minutes):
 
 - ``root_ties``: legs tied to the disk over their whole root block (``crawler_scene(tie="root")``)
-  instead of 4 nodes: snapshots, POD and ECSW redone with the default recipe, errors on the four
-  6-s animations against the full model with the same ties.
+  instead of 4 nodes: snapshots redone with the default recipe, POD and ECSW at the default and at
+  finer tolerances (and a full-order disk), errors on the four 6-s animations against the full
+  model with the same ties;
+- ``nodes_ties``: the same variants for the shipped 4-node ties (their own default snapshots).
 
 Writes ``bench/soft_fem/results/accuracy_diagnosis.json``.
 """
@@ -52,7 +54,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_reduction as br  # noqa: E402
 from coopt_soft_fem.fem.mesh import LegGeometry  # noqa: E402
 from coopt_soft_fem.fem.reduced import ReducedModel  # noqa: E402
-from coopt_soft_fem.fem.robot import crawler_meshes, crawler_scene  # noqa: E402
+from coopt_soft_fem.fem.robot import TIE_MODES, crawler_meshes, crawler_scene  # noqa: E402
 from coopt_soft_fem.fem.scene import SimParams  # noqa: E402
 from coopt_soft_fem.reduction import build as B  # noqa: E402
 from coopt_soft_fem.reduction import ecsw as E  # noqa: E402
@@ -205,8 +207,9 @@ def interfaces(leg: PartReduction, dsk: PartReduction, full20: dict, seconds: fl
         "full_order_disk": (enriched(leg, lm, []), PartReduction.identity(dm)),
     }
     disk_ties = variants["leg_and_disk_tie_modes"][1]
-    variants["tie_modes_and_sole_z_modes"] = (enriched(leg, lm, [leg_ties, static_modes(lm, sole, (2,))]), disk_ties)
-    variants["tie_modes_and_sole_xyz_modes"] = (enriched(leg, lm, [leg_ties, static_modes(lm, sole)]), disk_ties)
+    sole_xyz = static_modes(lm, sole)  # columns node by node, x, y, z: the z responses are every third
+    variants["tie_modes_and_sole_z_modes"] = (enriched(leg, lm, [leg_ties, sole_xyz[:, :, 2::3]]), disk_ties)
+    variants["tie_modes_and_sole_xyz_modes"] = (enriched(leg, lm, [leg_ties, sole_xyz]), disk_ties)
     design, nreg, targets = br.animations(20.0)["two_legs_90deg"]
     n = int(round(seconds / SimParams().dt)) // 5
     full = {k: v[:n] for k, v in full20["two_legs_90deg"].items()}
@@ -256,29 +259,47 @@ def ties(leg: PartReduction, dsk: PartReduction, seconds: float = 0.3) -> dict:
     return out
 
 
-def root_tie_snapshots() -> dict:
-    """The default snapshot designs at full order with every leg held by its root block (cached)."""
-    path = B.cache_dir() / "snapshots_root_ties.npz"
+def tie_snapshots(tie: str) -> dict:
+    """The default snapshot designs at full order with the given leg ties (cached; ``"nodes"`` is the
+    shipped recipe's own snapshots)."""
+    path = B.cache_dir() / ("snapshots_default.npz" if tie == "nodes" else f"snapshots_{tie}_ties.npz")
     if path.exists():
         with np.load(path) as z:
             return {"leg": z["leg"], "disk": z["disk"]}
     t0 = time.process_time()
-    snaps = B.collect_snapshots(LegGeometry(), 343.5, 600.0, tie="root")
-    print(f"root-tie snapshots: {time.process_time() - t0:.0f} s CPU", flush=True)
+    snaps = B.collect_snapshots(LegGeometry(), 343.5, 600.0, tie=tie)
+    print(f"{tie}-tie snapshots: {time.process_time() - t0:.0f} s CPU", flush=True)
     np.savez_compressed(path, **snaps)
     return snaps
 
 
-def root_ties() -> dict:
-    """Legs held by their root block (``tie="root"``): reduction from its own snapshots (default
-    recipe and tolerances), errors on the four 6-s animations against the full model with the same ties."""
-    snaps, full = root_tie_snapshots(), br.run_full(6.0, tie="root")
+TIE_VARIANTS = {  # name: (leg mode tol, leg ECSW tol, disk mode tol or None for a full-order disk)
+    "default_tolerances": (0.0032, 0.001, 0.0032),
+    "disk_mode_3e-4": (0.0032, 0.001, 3e-4),
+    "disk_mode_1e-4": (0.0032, 0.001, 1e-4),
+    "disk_mode_1e-5": (0.0032, 0.001, 1e-5),
+    "leg_mode_1e-3_disk_mode_1e-4": (0.001, 0.001, 1e-4),
+    "full_order_disk": (0.0032, 0.001, None),
+    "leg_mode_1e-3_full_order_disk": (0.001, 0.001, None),
+}
+
+
+def tie_study(tie: str) -> dict[str, dict]:
+    """Reductions from the snapshots of one tie mode (default recipe; the tolerances of
+    :data:`TIE_VARIANTS`), errors on the four 6-s animations against the full model with the same ties."""
+    snaps, full = tie_snapshots(tie), br.run_full(6.0, tie=tie)
     lm, dm = crawler_meshes(LegGeometry())
-    leg, dsk = B.reduce_part(lm, snaps["leg"], 0.0032, 0.001), B.reduce_part(dm, snaps["disk"], 0.0032, 0.001)
-    out = evaluate(leg, dsk, full, tie="root")
-    for v in out.values():
-        v.update(leg_modes=leg.num_modes, leg_elements=len(leg.elements), disk_modes=dsk.num_modes,
-                 disk_elements=len(dsk.elements))
+    out = {}
+    for name, (leg_tol, leg_hyper, disk_tol) in TIE_VARIANTS.items():
+        leg = B.reduce_part(lm, snaps["leg"], leg_tol, leg_hyper)
+        dsk = PartReduction.identity(dm) if disk_tol is None else B.reduce_part(dm, snaps["disk"], disk_tol, 0.001)
+        t0 = time.process_time()
+        res = evaluate(leg, dsk, full, tie=tie)
+        cpu = time.process_time() - t0
+        for v in res.values():
+            v.update(leg_modes=leg.num_modes, leg_elements=len(leg.elements), disk_modes=dsk.num_modes,
+                     disk_elements=len(dsk.elements), cpu_s_all_four=cpu)
+        out[name] = res
     return out
 
 
@@ -325,13 +346,17 @@ def main() -> None:
         put("interfaces", interfaces(leg, dsk, full20), "two legs, 2 s, every element at weight 1, enriched bases")
     if args.stage in ("all", "ties"):
         put("ties", ties(leg, dsk), "two legs, first 0.3 s, full and reduced order at three tie stiffnesses")
-    if args.stage == "root_ties_snapshots":  # the slow halves of root_ties, to run side by side
-        root_tie_snapshots()
-    if args.stage == "root_ties_full":
-        br.run_full(6.0, tie="root")
-    if args.stage in ("all", "root_ties"):
-        put("root_ties", root_ties(), "legs tied over their root block: own snapshots, default tolerances, 6 s")
-
+    for tie in TIE_MODES:
+        if args.stage == f"{tie}_ties_snapshots":  # the slow halves of {tie}_ties, to run side by side
+            tie_snapshots(tie)
+        if args.stage == f"{tie}_ties_full":
+            br.run_full(6.0, tie=tie)
+        if args.stage in ("all", f"{tie}_ties"):
+            for name, value in tie_study(tie).items():
+                leg_tol, leg_hyper, disk_tol = TIE_VARIANTS[name]
+                disk = "full order" if disk_tol is None else f"mode tol {disk_tol:g}"
+                put(f"{tie}_ties/{name}", value, f"legs tied by tie={tie!r}, own snapshots, 6 s; leg mode tol "
+                    f"{leg_tol:g}, ECSW {leg_hyper:g}; disk {disk}")
 
 if __name__ == "__main__":
     main()

@@ -1,10 +1,12 @@
 """Where the reduced model's error on the four test animations comes from (docs/soft_fem_results.md).
 
 Usage:
-    python bench/soft_fem/diagnose_accuracy.py [--stage projection|galerkin|ecsw|snapshots|all]
+    python bench/soft_fem/diagnose_accuracy.py [--stage projection|galerkin|ecsw|snapshots|drift|
+        interfaces|ties|nodes_ties|root_ties|all]
 
-Needs the cached full-order animations of ``bench_reduction.py --stage full`` (6 s each) and the
-cached default snapshots (``python -m coopt_soft_fem.build_reductions``). Stages:
+Needs the cached full-order animations of ``bench_reduction.py --stage full`` (6 s each); the
+default snapshots are collected once (about 6 CPU-minutes) and cached in ``$COOPT_SOFT_FEM_CACHE``
+as ``snapshots_default.npz``. Stages:
 
 - ``projection``: best error the shipped basis allows (full trajectories projected onto it);
 - ``galerkin``: the shipped basis with all elements at weight 1 (no hyperreduction);
@@ -104,12 +106,6 @@ def projection(leg: PartReduction, dsk: PartReduction, full: dict) -> dict:
         disp = np.sqrt(np.mean(np.sum((xf - xf[0]) ** 2, axis=2)))
         out[name] = {"rel_rms": float(np.sqrt(np.mean(np.sum((xf - xp) ** 2, axis=2))) / disp)}
     return out
-
-
-def default_snapshots() -> dict:
-    path = B.cache_dir() / "snapshots_default.npz"
-    with np.load(path) as z:
-        return {"leg": z["leg"], "disk": z["disk"]}
 
 
 def extra_snapshots() -> dict:
@@ -327,11 +323,11 @@ def main() -> None:
                  PartReduction(dsk.basis, np.arange(dm.num_tets), np.ones(dm.num_tets), dsk.mesh_key))
         put("all_elements", evaluate(*allel, full), "shipped bases, every element at weight 1 (no ECSW)")
     if args.stage in ("all", "ecsw"):
-        red = reduce(default_snapshots(), 0.0032, 0.001, 400)
+        red = reduce(tie_snapshots("nodes"), 0.0032, 0.001, 400)
         put("ecsw_400_states", evaluate(*red, full),
             f"default snapshots, ECSW on 400 states: {red[0].num_modes} modes, {len(red[0].elements)} elements")
     if args.stage in ("all", "snapshots"):
-        base, extra = default_snapshots(), extra_snapshots()
+        base, extra = tie_snapshots("nodes"), extra_snapshots()
         snaps = {k: np.concatenate([base[k], extra[k]]) for k in base}
         for mt in (0.0032, 0.001):
             red = reduce(snaps, mt, 0.001, 400)

@@ -97,7 +97,8 @@ class TetMesh:
         """The element holding each point and the point's barycentric coordinates in it.
 
         A point outside the mesh (e.g. just past a faceted boundary) gets the element it is least
-        outside of, so its coordinates extrapolate slightly (they still sum to 1).
+        outside of, so its coordinates extrapolate slightly (they still sum to 1). Brute force over
+        every element (``k x elements`` small solves): meant for a few points, e.g. tie nodes.
 
         Args:
             points: ``(k, 3)`` positions in the mesh's frame.

@@ -25,11 +25,12 @@ declare -A ARGS=(
   [random_search]="+algorithm=random_search algorithm.num_designs=10"
   [bayesopt]="+algorithm=bayesopt algorithm.num_designs=10"
 )
-: > "$OUT/jobs.txt"
+JOBS="$OUT/jobs_${METHODS// /_}.txt"  # one queue file per METHODS, so two invocations can share OUT
+: > "$JOBS"
 for s in $SEEDS; do
   for m in $METHODS; do
-    echo "coopt run $COMMON ${ARGS[$m]} $EXTRA seed=$s hydra.run.dir=$OUT/${m}_s$s > $OUT/${m}_s$s.log 2>&1" >> "$OUT/jobs.txt"
+    echo "coopt run $COMMON ${ARGS[$m]} $EXTRA seed=$s hydra.run.dir=$OUT/${m}_s$s > $OUT/${m}_s$s.log 2>&1" >> "$JOBS"
   done
 done
-tr '\n' '\0' < "$OUT/jobs.txt" | xargs -0 -P "$PARALLEL" -I{} bash -c "{}"
+tr '\n' '\0' < "$JOBS" | xargs -0 -P "$PARALLEL" -I{} bash -c "{}"
 coopt compare "$OUT"/*_s* --out "$OUT"

@@ -108,16 +108,22 @@ def projection(leg: PartReduction, dsk: PartReduction, full: dict) -> dict:
     return out
 
 
-def extra_snapshots() -> dict:
-    path = B.cache_dir() / "snapshots_diagnosis_extra.npz"
+def cached_snapshots(name: str, **collect_kw) -> dict:
+    """Full-order snapshots (:func:`~coopt_soft_fem.reduction.build.collect_snapshots` with
+    ``collect_kw``), cached in ``$COOPT_SOFT_FEM_CACHE`` as ``<name>.npz``."""
+    path = B.cache_dir() / f"{name}.npz"
     if path.exists():
         with np.load(path) as z:
             return {"leg": z["leg"], "disk": z["disk"]}
     t0 = time.process_time()
-    snaps = B.collect_snapshots(LegGeometry(), 343.5, 600.0, designs=EXTRA_DESIGNS)
-    print(f"extra snapshots: {time.process_time() - t0:.0f} s CPU", flush=True)
+    snaps = B.collect_snapshots(LegGeometry(), 343.5, 600.0, **collect_kw)
+    print(f"{name}: {time.process_time() - t0:.0f} s CPU", flush=True)
     np.savez_compressed(path, **snaps)
     return snaps
+
+
+def extra_snapshots() -> dict:
+    return cached_snapshots("snapshots_diagnosis_extra", designs=EXTRA_DESIGNS)
 
 
 def reduce(snaps: dict, mode_tol: float, hyper_tol: float, max_snapshots: int):
@@ -258,15 +264,7 @@ def ties(leg: PartReduction, dsk: PartReduction, seconds: float = 0.3) -> dict:
 def tie_snapshots(tie: str) -> dict:
     """The default snapshot designs at full order with the given leg ties (cached; ``"nodes"`` is the
     shipped recipe's own snapshots)."""
-    path = B.cache_dir() / ("snapshots_default.npz" if tie == "nodes" else f"snapshots_{tie}_ties.npz")
-    if path.exists():
-        with np.load(path) as z:
-            return {"leg": z["leg"], "disk": z["disk"]}
-    t0 = time.process_time()
-    snaps = B.collect_snapshots(LegGeometry(), 343.5, 600.0, tie=tie)
-    print(f"{tie}-tie snapshots: {time.process_time() - t0:.0f} s CPU", flush=True)
-    np.savez_compressed(path, **snaps)
-    return snaps
+    return cached_snapshots("snapshots_default" if tie == "nodes" else f"snapshots_{tie}_ties", tie=tie)
 
 
 TIE_VARIANTS = {  # name: (leg mode tol, leg ECSW tol, disk mode tol or None for a full-order disk)

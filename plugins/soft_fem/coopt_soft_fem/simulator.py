@@ -15,7 +15,7 @@ from coopt_soft_fem.env import CrawlerEnv, PressureMap
 from coopt_soft_fem.fem.contact import ContactParams
 from coopt_soft_fem.fem.mesh import LegGeometry
 from coopt_soft_fem.fem.model import FullModel
-from coopt_soft_fem.fem.reduced import ReducedModel
+from coopt_soft_fem.fem.reduced import ROW_PRECISIONS, ReducedModel
 from coopt_soft_fem.fem.robot import crawler_scene
 from coopt_soft_fem.fem.scene import SimParams
 
@@ -38,6 +38,8 @@ class SoftFemSimulator(EpisodicSimulator):
         control_period: Seconds per action.
         pressure_map: ``{"real": [a, b], "sim": [c, d]}``, the affine real -> simulated map.
         tangent_every: Reduced model's tangent refresh interval (steps).
+        row_precision: Reduced model's element-row precision: ``auto`` (single for reduced bases),
+            ``single`` or ``double`` (see :class:`~coopt_soft_fem.fem.scene.SimParams`).
         leg: Leg geometry overrides (see :class:`~coopt_soft_fem.fem.mesh.LegGeometry`).
         workers: Processes stepping a batch of designs (None: the cores free when the batch starts;
             1: in this process). The numbers do not depend on it.
@@ -49,13 +51,17 @@ class SoftFemSimulator(EpisodicSimulator):
     def __init__(self, mode: str = "reduced", mode_tol: float = 0.0032, hyper_tol: float = 0.001,
                  dt: float = 0.01, rayleigh_mass: float = 0.1, rayleigh_stiffness: float = 0.1,
                  friction: float = 1.2, p_max: float = 90.0, rate: float = 150.0, control_period: float = 1.0,
-                 pressure_map: dict | None = None, tangent_every: int = 1, leg: dict | None = None,
-                 workers: int | None = 1) -> None:
+                 pressure_map: dict | None = None, tangent_every: int = 1, row_precision: str = "auto",
+                 leg: dict | None = None, workers: int | None = 1) -> None:
         if mode not in MODES:
             raise ConfigError(f"sim.mode '{mode}' is not a soft_fem mode.{did_you_mean(mode, MODES)} "
                               f"Valid options: {', '.join(repr(m) for m in MODES)}.")
         if not 0 < dt <= 0.05:
             raise ConfigError(f"sim.dt must lie in (0, 0.05] s; got {dt!r}.")
+        if row_precision not in ROW_PRECISIONS:
+            raise ConfigError(f"sim.row_precision '{row_precision}' is not a precision."
+                              f"{did_you_mean(row_precision, ROW_PRECISIONS)} Valid options: "
+                              f"{', '.join(repr(r) for r in ROW_PRECISIONS)}.")
         if not 0 < p_max <= 200:
             raise ConfigError(f"sim.p_max must lie in (0, 200] kPa; got {p_max!r}.")
         try:
@@ -70,7 +76,8 @@ class SoftFemSimulator(EpisodicSimulator):
         self.mode = mode
         self.mode_tol, self.hyper_tol = float(mode_tol), float(hyper_tol)
         self.params = SimParams(dt=dt, rayleigh_mass=rayleigh_mass, rayleigh_stiffness=rayleigh_stiffness,
-                                contact=ContactParams(friction=friction), tangent_every=int(tangent_every))
+                                contact=ContactParams(friction=friction), tangent_every=int(tangent_every),
+                                row_precision=row_precision)
         self.p_max, self.rate, self.control_period = float(p_max), float(rate), float(control_period)
         if workers is not None and int(workers) < 1:
             raise ConfigError(f"sim.workers must be >= 1 or null (the free cores); got {workers!r}.")

@@ -96,6 +96,31 @@ def test_all_modes_all_elements_reproduce_full_model(tie):
     assert np.abs(full.positions() - red.positions()).max() < 1e-2
 
 
+def test_single_precision_rows_track_double_precision(tiny_snapshots):
+    """Single-precision element rows (the default for reduced bases) follow the double-precision
+    step of a POD reduction: closely in free fall (pressure, ties, damping, a large translation), up
+    to contact active-set round-off on the floor. A full basis stays double by default; an unknown
+    precision is a ConfigError naming the valid ones."""
+    leg, dsk = crawler_meshes(TINY)
+    red = B.reduce_part(leg, tiny_snapshots["leg"], 1e-3, 0.01)
+    red_disk = B.reduce_part(dsk, tiny_snapshots["disk"], 1e-3, 0.01)
+    design = (1, 0, 0, 2, 0, 0, 0, 0)
+    for floor_z, tol in ((-1000.0, 1e-7), (0.0, 1e-4)):
+        prm = [SimParams(contact=ContactParams(floor_z=floor_z), row_precision=rp) for rp in ("auto", "double")]
+        models = [ReducedModel(crawler_scene(design, TINY, pr, red, red_disk)) for pr in prm]
+        assert models[0].groups[1].P.dtype == np.float32 and models[1].groups[1].P.dtype == np.float64
+        rest = models[1].positions()
+        for k in range(40):
+            p = np.array([300.0 * min(1.0, k / 10), 100.0, 0.0])
+            assert all(m.step(p) for m in models)
+        scale = np.abs(models[1].positions() - rest).max()
+        assert scale > 1.0
+        assert np.abs(models[0].positions() - models[1].positions()).max() < tol * scale
+    assert ReducedModel(_identity_scene(design, SimParams())).groups[1].P.dtype == np.float64
+    with pytest.raises(ConfigError, match="row_precision 'half'.*auto, single, double"):
+        ReducedModel(_identity_scene(design, SimParams(row_precision="half")))
+
+
 def test_root_ties_embed_the_leg_root_in_the_disk_and_resist_only_deformation():
     leg, dsk = crawler_meshes(TINY)
     sc = crawler_scene((0, 0, 1, 0, 0, 0, 0, 0), TINY, SimParams(contact=ContactParams(floor_z=-1000.0)), tie="root")
@@ -202,17 +227,17 @@ def test_reduction_file_roundtrip_and_cache_errors(tmp_path, monkeypatch, tiny_s
 @pytest.mark.parametrize("design", [(1, 0, 0, 2, 0, 0, 0, 0), (1, 0, 2, 0, 1, 0, 2, 0)])
 def test_reduced_kernels_match_element_projection(tiny_snapshots, design):
     """Precomputed frame-linear element rows and quadratic pressure terms: forces equal the
-    weighted projection of the element forces, the tangent matches finite differences (2 legs:
-    element rows per part; 4 legs: one product per element for all parts)."""
+    weighted projection of the element forces, the tangent matches finite differences (2 and 4
+    legs, double-precision rows)."""
     from coopt_soft_fem.fem.elements import elastic_forces
     from coopt_soft_fem.fem.pressure import pressure_forces
     from coopt_soft_fem.reduction.ecsw import mesh_elements
 
     leg, dsk = crawler_meshes(TINY)
     red = B.reduce_part(leg, tiny_snapshots["leg"], 1e-4, 0.01)
-    model = ReducedModel(crawler_scene(design, TINY, SimParams(), red, PartReduction.identity(dsk)))
+    model = ReducedModel(crawler_scene(design, TINY, SimParams(row_precision="double"), red,
+                                       PartReduction.identity(dsk)))
     grp = model.groups[1]
-    assert grp.split == (grp.G <= 2)
     rng = np.random.default_rng(3)
     q = rng.normal(size=(grp.G, grp.m)) * 2.0
     p = np.array([250.0, 80.0, 120.0, 40.0])[: grp.G]

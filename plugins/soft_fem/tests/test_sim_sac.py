@@ -109,6 +109,8 @@ def test_bad_parameters_raise():
         SoftFemSimulator(workers=0)
     with pytest.raises(ConfigError, match="Did you mean 'reduced'"):
         SoftFemSimulator(mode="reduce")
+    with pytest.raises(ConfigError, match="row_precision 'singel'.*Did you mean 'single'"):
+        SoftFemSimulator(row_precision="singel")
     with pytest.raises(ConfigError, match="unknown field"):
         SoftFemSimulator(leg={"chambers": 3})
     with pytest.raises(ConfigError, match="pressure_map"):

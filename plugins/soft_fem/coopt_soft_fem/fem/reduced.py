@@ -9,17 +9,17 @@ gravity, floor contact and ties use the rotated bases. The same linearised impli
 Cost scales with sampled elements x modes, never with the mesh: per sampled element the reduced
 rows ``Q_e = sqrt(w) S^T R^T Phi_e`` (``S S^T = K_e``) are ``T_e Phi_e`` with ``T_e`` (6 x 12) linear
 in the element's current edge frame (:class:`_Group`); the edge frames of all groups are computed in
-one pass (:class:`_EdgeFrames`). The elastic force is ``-Q^T (Q q + c)`` and the tangent ``Q^T Q``,
-both from one product ``[Q | c]^T [Q | c]``. Pressure forces are exactly quadratic in ``q`` (the
+one pass (:class:`_EdgeFrames`). The elastic force is ``-Q^T (Q q + c)`` (the strains ``Q q + c``
+first) and the tangent ``Q^T Q``. Pressure forces are exactly quadratic in ``q`` (the
 chamber volume is cubic), so they come from precomputed reduced tensors too. Contact and friction
 of all parts are one padded stack (:class:`_Contact`) working on the compressed rows of the nodes
 touching the floor only. The system matrix is kept as per-part blocks; when every tie joins part 0
 (the disk) to another part it is arrow-shaped and solved by block elimination. Tangents of elastic
 and pressure forces are refreshed every ``params.tangent_every`` steps. The loop-heavy,
 call-overhead-bound pieces (edge frames, floor contact, friction terms, the arrow solve) are
-numba-compiled kernels. The precomputed element rows take ``24 m`` floats per sampled element
-(``m`` modes; ``66 m`` in groups of three or more parts): trivial for real reductions, large for
-:meth:`PartReduction.identity` of a big mesh.
+numba-compiled kernels. The precomputed element rows take ``66 m`` floats per sampled element
+(``m`` modes), in single precision for reduced bases by default (``SimParams.row_precision``):
+trivial for real reductions, large for :meth:`PartReduction.identity` of a big mesh.
 """
 
 from __future__ import annotations
@@ -37,7 +37,19 @@ from coopt_soft_fem.fem.scene import Scene
 from coopt_soft_fem.threads import one_blas_thread
 
 _PRESSURE_TERMS: dict[int, tuple] = {}
-_SPLIT_PARTS = 2  # groups of up to this many parts evaluate their element rows per part (see _Group)
+# floating-point contraction and reassociation let LLVM vectorise the kernels' loops; no flag that
+# assumes finite values (padding uses inf, and a singular solve must come out non-finite)
+_FAST = {"contract", "reassoc", "nsz", "arcp"}
+ROW_PRECISIONS = ("auto", "single", "double")  # SimParams.row_precision
+
+
+def _row_dtype(precision: str, num_modes: int, num_nodes: int) -> type:
+    """Element-row dtype of a part: ``"auto"`` is single precision for a reduced basis and double
+    for a full one (``3 n`` modes), whose single-node columns leave a large rigid translation for
+    the single-precision rows to cancel."""
+    if precision == "auto":
+        return np.float32 if num_modes < 3 * num_nodes else np.float64
+    return np.float32 if precision == "single" else np.float64
 
 
 def _pressure_terms(red, faces: np.ndarray, phi_c: np.ndarray, rest_c: np.ndarray):
@@ -69,7 +81,7 @@ def _pressure_terms(red, faces: np.ndarray, phi_c: np.ndarray, rest_c: np.ndarra
     return f0, k0, k1
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``a @ b`` of 2-d arrays by plain loops, compiled (numba's BLAS-backed ``@`` adds ~10 s of JIT
     compilation, and these matrices are small)."""
@@ -84,7 +96,7 @@ def _matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _lu_solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``a^-1 b`` by LU with partial pivoting, compiled (``a (n, n)``, ``b (n, k)``; inputs kept).
 
@@ -119,7 +131,7 @@ def _lu_solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return x
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _arrow_solve(dblk: np.ndarray, lblk: np.ndarray, rhs_d: np.ndarray, rhs_l: np.ndarray, cpl_t: np.ndarray,
                  cpl_u: np.ndarray, cpl_vt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Block elimination of the arrow-shaped step system, compiled (see :meth:`ReducedModel._solve`).
@@ -167,7 +179,7 @@ def _arrow_solve(dblk: np.ndarray, lblk: np.ndarray, rhs_d: np.ndarray, rhs_l: n
     return xd[:, 0].copy(), xl
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _floor_contact(q: np.ndarray, qd: np.ndarray, index: np.ndarray, phz: np.ndarray, phxy: np.ndarray,
                    rest_z: np.ndarray, qq: np.ndarray, floor_z: float, stiffness: float, damping: float, h: float):
     """Normal floor contact of the padded part stack (see :meth:`_Contact.normal`), compiled.
@@ -223,7 +235,7 @@ def _floor_contact(q: np.ndarray, qd: np.ndarray, index: np.ndarray, phz: np.nda
     return kmax, force, kmat, rxy, fn, v0
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _frames_from_edges(edges: np.ndarray, frames: np.ndarray) -> None:
     """Edge frames ``F^T`` (rows ``a``, ``d = c x a``, ``c``) of elements from their edges, compiled.
 
@@ -244,7 +256,7 @@ def _frames_from_edges(edges: np.ndarray, frames: np.ndarray) -> None:
         f[6], f[7], f[8] = c0, c1, c2
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _friction_terms(rxy: np.ndarray, c: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Viscous friction tangent ``C = sum_n c_n (x_n x_n^T + y_n y_n^T) (P, m, m)`` and ``C qd (P, m)``.
 
@@ -258,10 +270,10 @@ def _friction_terms(rxy: np.ndarray, c: np.ndarray, qd: np.ndarray) -> tuple[np.
             cn = c[p, r // 2]
             if cn == 0.0:
                 continue
-            for a in range(m):
+            for a in range(m):  # C is symmetric: rows in the inner loop keep the writes contiguous
                 w = cn * rxy[p, r, a]
                 for b in range(m):
-                    ct[p, b, a] += rxy[p, r, b] * w
+                    ct[p, a, b] += w * rxy[p, r, b]
         for a in range(m):
             t = 0.0
             for b in range(m):
@@ -302,8 +314,9 @@ class _EdgeFrames:
 class _Group:
     """Parts sharing one mesh and reduction, simulated together (``G`` parts, ``m`` modes each)."""
 
-    def __init__(self, parts: list, idx: np.ndarray, gravity: np.ndarray) -> None:
+    def __init__(self, parts: list, idx: np.ndarray, gravity: np.ndarray, precision: str = "double") -> None:
         first = parts[0]
+        self.dtype = _row_dtype(precision, first.reduction.num_modes, first.mesh.num_nodes)  # of the element rows
         red, mesh = first.reduction, first.mesh
         self.parts = parts
         self.idx = idx  # (G, m) positions in the global coordinate vector
@@ -349,11 +362,11 @@ class _Group:
         ``Q_e = sqrt(w) S^T R^T Phi_e`` with ``R = F F0^T`` (current and rest edge frames) is
         ``T_e [Phi_e]`` where ``T_e = sqrt(w) S^T (I_4 x R^T)``, a ``(6, 12)`` matrix linear in ``F``:
         ``T_e[r, (a, i)] = sum_c S'_e[r, a, c] F_ic``, ``S'_e = sqrt(w) S^T F0`` precomputed. The rest
-        positions ride along as basis column ``m`` (``c_e = T_e X_e - sqrt(w) S^T X_e``). Groups of
-        up to :data:`_SPLIT_PARTS` parts keep ``S'_e`` and ``[Phi_e | X_e]`` (two small products per
-        part and element, 12 (m + 1) floats read per element); larger groups keep their product
-        ``P_e[(c, i), (r, mode)]`` (one product per element for all parts, 54 (m + 1) floats), which
-        costs fewer calls once there are many parts.
+        positions ride along as basis column ``m`` (``c_e = T_e X_e - sqrt(w) S^T X_e``). What is
+        kept is the product ``P_e[(c, i), (r, mode)]`` of ``S'_e`` and ``[Phi_e | X_e]`` (one
+        ``(G, 9) x (9, 6 (m + 1))`` product per element for all parts of the group). It is formed in
+        double precision, where ``S'_e`` cancels the translations (the absolute rest coordinates and
+        the translation modes), so single-precision rows lose nothing to cancellation.
         """
         el = np.asarray(red.elements)
         tets = mesh.tets[el]
@@ -368,19 +381,15 @@ class _Group:
         phi_e = phi[tets]  # (ns, 4, 3, m)
         sf = np.einsum("e,eakr,ekc->erac", sw, s4, base.rest_frame)  # S'[e, r, a, c]
         rows = np.concatenate([phi_e, rest_e[..., None]], axis=3)  # (e, a, i, mode | rest)
-        self.split = self.G <= _SPLIT_PARTS
-        if self.split:
-            self.sf = np.ascontiguousarray(sf.reshape(ns, 24, 3))
-            self.rows_e = np.ascontiguousarray(rows.reshape(ns, 12, m + 1))
-        else:
-            self.P = np.ascontiguousarray(np.einsum("erac,eaim->ecirm", sf, rows).reshape(ns, 9, 6 * (m + 1)))
-        self.SX = np.einsum("e,eakr,eak->er", sw, s4, rest_e)
+        self.P = np.ascontiguousarray(np.einsum("erac,eaim->ecirm", sf, rows).reshape(ns, 9, 6 * (m + 1)),
+                                      dtype=self.dtype)
+        self.SX = np.einsum("e,eakr,eak->er", sw, s4, rest_e).astype(self.dtype)
         edges = np.empty((m + 1, ns, 2, 3))  # (mode | rest, element, edge, component)
         edges[:m] = (phi_e[:, 1:3] - phi_e[:, :1]).transpose(3, 0, 1, 2)
         edges[m] = rest_e[:, 1:3] - rest_e[:, :1]
         self.edge_rows = np.ascontiguousarray(edges.reshape(m + 1, ns * 6))
         self.q_aug = np.ones((self.G, m + 1))  # [q | 1]: the rest edges ride on the constant column
-        self._qbuf = np.empty((self.G, ns, 6, m + 1))
+        self._qbuf = np.empty((self.G, ns, 6, m + 1), dtype=self.dtype)
 
     def world_rows(self, g: int, node: int) -> tuple[np.ndarray, np.ndarray]:
         """``(rest position, basis rows (3, m))`` of a node of part ``g`` in the world frame."""
@@ -418,21 +427,15 @@ class _Group:
         if frames is None:
             frames = self.frames(q)  # also sets q_aug
         # [Q | c] rows straight into the (G, ns, 6, m + 1) layout: one (6 ns, m + 1) matrix per part
-        if self.split:
-            t = np.matmul(self.sf, frames).reshape(G, ns, 6, 12)  # T_e[r, (a, i)] = sum_c S'_e[r, a, c] F_ic
-            np.matmul(t, self.rows_e, out=self._qbuf)
-        else:
-            np.matmul(frames.reshape(G, ns, 9).transpose(1, 0, 2), self.P,
-                      out=self._qbuf.reshape(G, ns, -1).transpose(1, 0, 2))
+        np.matmul(frames.reshape(G, ns, 9).transpose(1, 0, 2).astype(self.dtype, copy=False), self.P,
+                  out=self._qbuf.reshape(G, ns, -1).transpose(1, 0, 2))
         self._qbuf[..., m] -= self.SX
         qc = self._qbuf.reshape(G, ns * 6, m + 1)
-        qa = self.q_aug  # (G, m + 1): [q | 1]
+        qa = self.q_aug.astype(self.dtype)[:, :, None]  # (G, m + 1, 1): [q | 1]
+        # f = -Q^T (Q q + c): the strains Q q + c first (through Q^T Q, f would lose them to cancellation)
+        f = -np.matmul(qc[:, :, :m].transpose(0, 2, 1), np.matmul(qc, qa))[:, :, 0].astype(float)
         if refresh or self.kel is None:
-            kaug = np.matmul(qc.transpose(0, 2, 1), qc)  # [[Q^T Q, Q^T c], [c^T Q, c^T c]]
-            self.kel = kaug[:, :m, :m]
-            f = -np.matmul(kaug[:, :m, :], qa[:, :, None])[:, :, 0]
-        else:
-            f = -np.matmul(qc[:, :, :m].transpose(0, 2, 1), np.matmul(qc, qa[:, :, None]))[:, :, 0]
+            self.kel = np.matmul(qc[:, :, :m].transpose(0, 2, 1), qc[:, :, :m]).astype(float)  # Q^T Q
         kp = None
         if self.has_pressure:
             know = self.kp0[None] + (q @ self.kp1).reshape(G, m, m)
@@ -509,6 +512,8 @@ class ReducedModel(ModelBase):
         self.scene = scene
         prm = scene.params
         grav = np.asarray(prm.gravity, dtype=float)
+        if prm.row_precision not in ROW_PRECISIONS:
+            raise ConfigError(f"Unknown row_precision {prm.row_precision!r}; valid: {', '.join(ROW_PRECISIONS)}.")
         offsets, off = [], 0
         for p in scene.parts:
             if p.reduction is None:
@@ -527,7 +532,7 @@ class ReducedModel(ModelBase):
         for members in keys.values():
             idx = np.stack([np.arange(self.part_slices[i].start, self.part_slices[i].stop) for i in members])
             gi = len(self.groups)
-            self.groups.append(_Group([scene.parts[i] for i in members], idx, grav))
+            self.groups.append(_Group([scene.parts[i] for i in members], idx, grav, prm.row_precision))
             self.members.append(members)
             for g, i in enumerate(members):
                 self.where[i] = (gi, g)

@@ -27,6 +27,10 @@ class SimParams:
         attach_stiffness: Stiffness of the zero-length springs tying attached nodes (mN/mm).
         max_speed: A node faster than this (mm/s) marks the step unstable.
         tangent_every: Reduced models refresh their tangent matrices every this many steps.
+        row_precision: Reduced models: precision of the element rows and their products (the bulk
+            of a step; the rest is double): ``"single"``, ``"double"``, or ``"auto"`` (single for
+            reduced bases, double for full ones such as ``PartReduction.identity``). Single rows
+            make a 6-leg step about 1.4x faster and move its nodes by ~1e-5 mm over 20 s.
     """
 
     dt: float = 0.01
@@ -37,6 +41,7 @@ class SimParams:
     attach_stiffness: float = 2.0e4
     max_speed: float = 2.0e4
     tangent_every: int = 1
+    row_precision: str = "auto"
 
 
 @dataclass

@@ -12,6 +12,8 @@ rate: 150.0
 control_period: 1.0
 pressure_map: {real: [10.0, 90.0], sim: [29.5, 343.5]}
 tangent_every: 1
+# Element rows in single precision for reduced bases (1.4x faster; auto | single | double).
+row_precision: auto
 leg: {}
-# Processes stepping a batch of designs (null: the free cores; one 20-s 6-leg episode costs ~3.5 s of CPU).
+# Processes stepping a batch of designs (null: the free cores; one 20-s 6-leg episode costs ~3-4 s of CPU).
 workers: "${by_budget:{smoke: 1, default: null, paper: null}}"

@@ -2,7 +2,8 @@
 
 Usage:
     python bench/soft_fem/diagnose_accuracy.py [--stage projection|galerkin|ecsw|snapshots|drift|
-        interfaces|ties|nodes_ties|root_ties|all]
+        interfaces|ties|nodes_ties|root_ties|gait_snapshots|gaits|distances_20s|sensitivity_<name>|all]
+        [--only VARIANT,...] [--out JSON]
 
 Needs the cached full-order animations of ``bench_reduction.py --stage full`` (6 s each); the
 default snapshots are collected once (about 6 CPU-minutes) and cached in ``$COOPT_SOFT_FEM_CACHE``
@@ -34,7 +35,19 @@ Tie modes (cached in ``$COOPT_SOFT_FEM_CACHE``; the slow halves of each run side
   model with the same ties;
 - ``nodes_ties``: the same variants for the shipped 4-node ties (their own default snapshots).
 
-Writes ``bench/soft_fem/results/accuracy_diagnosis.json``.
+Richer snapshots (session 9; the slow half ``gait_snapshots``, about 19 CPU-minutes, cached):
+
+- ``gaits``: the default snapshots plus 6-s full-order random crawling gaits of 10 designs with 3-6
+  legs (:func:`gait_runs`: sine or square waves of random period and phase per leg, no leg layout
+  of a test animation), POD and ECSW at the tolerances of :data:`GAIT_VARIANTS` (``--only`` picks
+  some), errors on the four 6-s animations;
+- ``distances_20s``: the 20-s errors and crawl distances of the shipped reduction and of the finer
+  leg basis from the default and from the richer snapshots;
+- ``sensitivity_<name>``: the full model against itself with a parameter a hair away
+  (:data:`PERTURBATIONS`): the error no reduced model can be expected to beat (13 CPU-minutes).
+
+Adds its results to ``bench/soft_fem/results/accuracy_diagnosis.json`` (or ``--out``), re-reading it
+before each write, so stages can run side by side.
 """
 
 from __future__ import annotations
@@ -68,11 +81,11 @@ EXTRA_DESIGNS = [((1, 0, 0, 0, 0, 0, 0, 0), 0.5), ((1, 0, 0, 2, 0, 0, 0, 0), 0.5
                  ((1, 2, 0, 3, 0, 4, 5, 0), 0.15), ((1, 2, 3, 0, 0, 0, 0, 0), 0.35)]
 
 
-def evaluate(leg: PartReduction, dsk: PartReduction, full: dict, tie: str = "nodes") -> dict:
-    """Relative RMS node error (and distances) of a reduction on the four 6-s animations."""
+def evaluate(leg: PartReduction, dsk: PartReduction, full: dict, tie: str = "nodes", seconds: float = 6.0) -> dict:
+    """Relative RMS node error (and distances) of a reduction on the four test animations."""
     out = {}
-    for name, (design, nreg, targets) in br.animations(6.0).items():
-        res = animate(design, nreg, targets, 6.0, LegGeometry(), SimParams(), rate=br.RATE, every=5,
+    for name, (design, nreg, targets) in br.animations(seconds).items():
+        res = animate(design, nreg, targets, seconds, LegGeometry(), SimParams(), rate=br.RATE, every=5,
                       model_cls=ReducedModel, leg_reduction=leg, disk_reduction=dsk, tie=tie)
         m = br.metrics(full[name], res)
         out[name] = {"rel_rms": m["rel_rms"], "distance_full_cm": m["distance_full_cm"],
@@ -126,15 +139,77 @@ def extra_snapshots() -> dict:
     return cached_snapshots("snapshots_diagnosis_extra", designs=EXTRA_DESIGNS)
 
 
-def reduce(snaps: dict, mode_tol: float, hyper_tol: float, max_snapshots: int):
-    leg, dsk = crawler_meshes(LegGeometry())
+def _layout_class(design) -> tuple[int, ...]:
+    """The occupied slots up to rotations and reflections of the disk (8 slots)."""
+    occ = [int(r > 0) for r in design]
+    views = []
+    for k in range(8):
+        rot = occ[k:] + occ[:k]
+        views += [tuple(rot), tuple(rot[::-1])]
+    return min(views)
+
+
+def gait_runs(count: int = 10, seconds: float = 6.0, seed: int = 7) -> list[tuple[tuple[int, ...], int, object]]:
+    """Random crawling animations for snapshots: ``count`` designs of 3-6 legs (none with the leg
+    layout of a test animation, up to rotations and reflections), each leg on its own regulator,
+    driven by a sine or a square wave of random period (1.5-5 s) and phase, full range."""
+    rng = np.random.default_rng(seed)
+    hi = float(br.PMAP(np.array([90.0]))[0])
+    banned = {_layout_class(d) for d, _, _ in br.animations(seconds).values()}
+    runs = []
+    while len(runs) < count:
+        n = int(rng.integers(3, 7))
+        slots = np.sort(rng.choice(8, n, replace=False))
+        design = [0] * 8
+        for i, s in enumerate(slots):
+            design[s] = i + 1
+        if _layout_class(design) in banned:
+            continue
+        banned.add(_layout_class(design))  # one run per layout
+        period, phase = rng.uniform(1.5, 5.0, n), rng.uniform(0, 2 * np.pi, n)
+        square = rng.random(n) < 0.4
+
+        def targets(t, period=period, phase=phase, square=square):
+            s = np.sin(2 * np.pi * t / period + phase)
+            return hi * np.where(square, s > 0, 0.5 + 0.5 * s)
+
+        runs.append((tuple(design), n, targets))
+    return runs
+
+
+def gait_snapshots(seconds: float = 6.0) -> dict:
+    """Full-order snapshots of :func:`gait_runs` (cached as ``snapshots_gaits.npz``; ~3 CPU-min a run)."""
+    path = B.cache_dir() / "snapshots_gaits.npz"
+    if path.exists():
+        with np.load(path) as z:
+            return {"leg": z["leg"], "disk": z["disk"]}
+    legs, disks = [], []
+    for design, n, targets in gait_runs(seconds=seconds):
+        t0 = time.process_time()
+        out = animate(design, n, targets, seconds, LegGeometry(), SimParams(), rate=br.RATE, every=2)
+        print(f"gait snapshots of {design}: {len(out['disk'])} states, {time.process_time() - t0:.0f} s CPU"
+              f"{' UNSTABLE' if out['unstable'] else ''}", flush=True)
+        legs.append(out["leg"])
+        disks.append(out["disk"])
+    snaps = {"leg": np.concatenate(legs), "disk": np.concatenate(disks)}
+    np.savez_compressed(path, **snaps)
+    return snaps
+
+
+def reduce_one(mesh, snapshots: np.ndarray, mode_tol: float, hyper_tol: float, max_snapshots: int) -> PartReduction:
+    """:func:`~coopt_soft_fem.reduction.build.reduce_part` with ECSW trained on ``max_snapshots`` states."""
     orig = E.ecsw
     B.ecsw = lambda *a, **k: orig(*a, max_snapshots=max_snapshots, **k)
     try:
-        return B.reduce_part(leg, snaps["leg"], mode_tol, hyper_tol), B.reduce_part(dsk, snaps["disk"], mode_tol,
-                                                                                    hyper_tol)
+        return B.reduce_part(mesh, snapshots, mode_tol, hyper_tol)
     finally:
         B.ecsw = orig
+
+
+def reduce(snaps: dict, mode_tol: float, hyper_tol: float, max_snapshots: int):
+    leg, dsk = crawler_meshes(LegGeometry())
+    return (reduce_one(leg, snaps["leg"], mode_tol, hyper_tol, max_snapshots),
+            reduce_one(dsk, snaps["disk"], mode_tol, hyper_tol, max_snapshots))
 
 
 def rigid_residual(xf: np.ndarray, xr: np.ndarray) -> np.ndarray:
@@ -297,15 +372,95 @@ def tie_study(tie: str) -> dict[str, dict]:
     return out
 
 
+GAIT_VARIANTS = {  # name: (leg mode tol, disk mode tol, ECSW training states; 0: every element at weight 1)
+    "default_tolerances": (0.0032, 0.0032, 120),
+    "leg_mode_1e-3_disk_mode_1e-4": (0.001, 1e-4, 120),
+    "leg_mode_1e-3_disk_mode_1e-4_ecsw_400": (0.001, 1e-4, 400),
+    "leg_mode_3e-4_disk_mode_1e-4": (3e-4, 1e-4, 120),
+    "leg_mode_1e-4_disk_mode_1e-5": (1e-4, 1e-5, 120),
+    "leg_mode_1e-3_disk_mode_1e-4_all_elements": (0.001, 1e-4, 0),
+    "leg_mode_3e-4_disk_mode_1e-4_all_elements": (3e-4, 1e-4, 0),
+}
+
+
+def gait_study(seconds: float = 6.0, only: list[str] | None = None) -> dict[str, dict]:
+    """Reductions from the default snapshots plus :func:`gait_snapshots` (ECSW tolerance 0.001), at
+    the tolerances of :data:`GAIT_VARIANTS`; errors on the four test animations."""
+    base, gaits = tie_snapshots("nodes"), gait_snapshots()
+    snaps = {k: np.concatenate([base[k], gaits[k]]) for k in base}
+    full = br.run_full(seconds)
+    lm, dm = crawler_meshes(LegGeometry())
+    out = {}
+    for name, (leg_tol, disk_tol, states) in GAIT_VARIANTS.items():
+        if only and name not in only:
+            continue
+        t0 = time.process_time()
+        leg = reduce_one(lm, snaps["leg"], leg_tol, 0.001, states or 120)
+        dsk = reduce_one(dm, snaps["disk"], disk_tol, 0.001, states or 120)
+        if not states:
+            leg, dsk = enriched(leg, lm, []), enriched(dsk, dm, [])
+        print(f"{name}: reductions in {time.process_time() - t0:.0f} s CPU; leg {leg.num_modes} modes, "
+              f"{len(leg.elements)} elements; disk {dsk.num_modes} modes, {len(dsk.elements)} elements", flush=True)
+        t0 = time.process_time()
+        res = evaluate(leg, dsk, full, seconds=seconds)
+        cpu = time.process_time() - t0
+        for v in res.values():
+            v.update(leg_modes=leg.num_modes, leg_elements=len(leg.elements), disk_modes=dsk.num_modes,
+                     disk_elements=len(dsk.elements), cpu_s_all_four=cpu)
+        out[name] = res
+    return out
+
+
+def distances_20s() -> dict[str, dict]:
+    """20-s errors and crawl distances of the shipped reduction and of the finer leg basis (mode
+    tolerance 0.001, disk 1e-4) from the default snapshots and from the default plus gait snapshots."""
+    full = br.run_full(20.0)
+    lm, dm = crawler_meshes(LegGeometry())
+    base = tie_snapshots("nodes")
+    gaits = {k: np.concatenate([base[k], v]) for k, v in gait_snapshots().items()}
+    out = {"shipped": evaluate(*B.load_reductions(LegGeometry(), 0.0032, 0.001), full, seconds=20.0)}
+    for name, snaps in (("default_snapshots_leg_mode_1e-3_disk_mode_1e-4", base),
+                        ("gait_snapshots_leg_mode_1e-3_disk_mode_1e-4", gaits)):
+        leg, dsk = B.reduce_part(lm, snaps["leg"], 0.001, 0.001), B.reduce_part(dm, snaps["disk"], 1e-4, 0.001)
+        out[name] = evaluate(leg, dsk, full, seconds=20.0)
+    for res in out.values():
+        for v in res.values():
+            v["distance_rel_err"] = abs(v["distance_reduced_cm"] - v["distance_full_cm"]) / abs(v["distance_full_cm"])
+    return out
+
+
+PERTURBATIONS = {  # name: full-order parameters a hair away from the defaults
+    "gravity_1e-6": dataclasses.replace(SimParams(), gravity=(0.0, 0.0, -9800.0 * (1 + 1e-6))),
+    "friction_1e-3": dataclasses.replace(SimParams(), contact=dataclasses.replace(SimParams().contact,
+                                                                                  friction=1.2 * (1 + 1e-3))),
+}
+
+
+def sensitivity(name: str, seconds: float = 6.0) -> dict:
+    """The full model against itself with :data:`PERTURBATIONS` ``[name]``: the node error and distances
+    no reduced model can be expected to beat on these animations (about 3 CPU-minutes an animation)."""
+    ref, out = br.run_full(seconds), {}
+    for anim, (design, nreg, targets) in br.animations(seconds).items():
+        t0 = time.process_time()
+        res = animate(design, nreg, targets, seconds, LegGeometry(), PERTURBATIONS[name], rate=br.RATE, every=5)
+        m = br.metrics(ref[anim], res)
+        out[anim] = {k: m[k] for k in ("rel_rms", "distance_full_cm", "distance_reduced_cm", "distance_rel_err")}
+        out[anim]["cpu_s"] = time.process_time() - t0
+        print(anim, out[anim], flush=True)
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--stage", default="all")
+    ap.add_argument("--out", default=str(br.OUT / "accuracy_diagnosis.json"), help="JSON report to add to")
+    ap.add_argument("--only", default="", help="gaits: comma-separated GAIT_VARIANTS to run (default all)")
     args = ap.parse_args()
     leg, dsk = B.load_reductions(LegGeometry(), 0.0032, 0.001)
-    path = br.OUT / "accuracy_diagnosis.json"
-    report = json.loads(path.read_text()) if path.exists() else {}
+    path = Path(args.out)
 
     def put(key: str, value: dict, info: str) -> None:
+        report = json.loads(path.read_text()) if path.exists() else {}  # re-read: stages may run side by side
         report[key] = {"what": info, "result": value}
         print(key, {k: round(v["rel_rms"] * 100, 2) for k, v in value.items()}, flush=True)
         path.write_text(json.dumps(report, indent=2))
@@ -340,6 +495,20 @@ def main() -> None:
         put("interfaces", interfaces(leg, dsk, full20), "two legs, 2 s, every element at weight 1, enriched bases")
     if args.stage in ("all", "ties"):
         put("ties", ties(leg, dsk), "two legs, first 0.3 s, full and reduced order at three tie stiffnesses")
+    if args.stage == "gait_snapshots":
+        gait_snapshots()
+    if args.stage == "distances_20s":
+        for name, value in distances_20s().items():
+            put(f"distances_20s/{name}", value, "20-s test animations: node error and crawl distances")
+    for name in PERTURBATIONS:
+        if args.stage == f"sensitivity_{name}":
+            put(f"sensitivity/{name}", sensitivity(name), f"full order against full order with {name} (6 s); "
+                "distance_reduced_cm is the perturbed run's")
+    if args.stage == "gaits":
+        for name, value in gait_study(only=[v for v in args.only.split(",") if v]).items():
+            leg_tol, disk_tol, states = GAIT_VARIANTS[name]
+            put(f"gaits/{name}", value, f"default + 10 random-gait snapshot designs, 6 s; leg mode tol {leg_tol:g}, "
+                f"disk mode tol {disk_tol:g}, ECSW 0.001 on {states} states")
     for tie in TIE_MODES:
         if args.stage == f"{tie}_ties_snapshots":  # the slow halves of {tie}_ties, to run side by side
             tie_snapshots(tie)

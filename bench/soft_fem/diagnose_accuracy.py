@@ -2,7 +2,8 @@
 
 Usage:
     python bench/soft_fem/diagnose_accuracy.py [--stage projection|galerkin|ecsw|snapshots|drift|
-        interfaces|ties|nodes_ties|root_ties|gait_snapshots|gaits|distances_20s|sensitivity_<name>|all]
+        interfaces|ties|nodes_ties|root_ties|gait_snapshots|gaits|gaits_20s|distances_20s|
+        sensitivity_<name>|plot|all]
         [--only VARIANT,...] [--out JSON]
 
 Needs the cached full-order animations of ``bench_reduction.py --stage full`` (6 s each); the
@@ -41,8 +42,11 @@ Richer snapshots (session 9; the slow half ``gait_snapshots``, about 19 CPU-minu
   legs (:func:`gait_runs`: sine or square waves of random period and phase per leg, no leg layout
   of a test animation), POD and ECSW at the tolerances of :data:`GAIT_VARIANTS` (``--only`` picks
   some), errors on the four 6-s animations;
+- ``gaits_20s``: the same on the 20-s animations (with the crawl distances);
 - ``distances_20s``: the 20-s errors and crawl distances of the shipped reduction and of the finer
   leg basis from the default and from the richer snapshots;
+- ``plot``: ``accuracy_vs_speed.png``, the worst and mean error of every reduction above against
+  its speed-up over full order;
 - ``sensitivity_<name>``: the full model against itself with a parameter a hair away
   (:data:`PERTURBATIONS`): the error no reduced model can be expected to beat (13 CPU-minutes).
 
@@ -88,8 +92,7 @@ def evaluate(leg: PartReduction, dsk: PartReduction, full: dict, tie: str = "nod
         res = animate(design, nreg, targets, seconds, LegGeometry(), SimParams(), rate=br.RATE, every=5,
                       model_cls=ReducedModel, leg_reduction=leg, disk_reduction=dsk, tie=tie)
         m = br.metrics(full[name], res)
-        out[name] = {"rel_rms": m["rel_rms"], "distance_full_cm": m["distance_full_cm"],
-                     "distance_reduced_cm": m["distance_reduced_cm"]}
+        out[name] = {k: m[k] for k in ("rel_rms", "distance_full_cm", "distance_reduced_cm", "distance_rel_err")}
     return out
 
 
@@ -372,33 +375,44 @@ def tie_study(tie: str) -> dict[str, dict]:
     return out
 
 
-GAIT_VARIANTS = {  # name: (leg mode tol, disk mode tol, ECSW training states; 0: every element at weight 1)
-    "default_tolerances": (0.0032, 0.0032, 120),
-    "leg_mode_1e-3_disk_mode_1e-4": (0.001, 1e-4, 120),
-    "leg_mode_1e-3_disk_mode_1e-4_ecsw_400": (0.001, 1e-4, 400),
-    "leg_mode_3e-4_disk_mode_1e-4": (3e-4, 1e-4, 120),
-    "leg_mode_1e-4_disk_mode_1e-5": (1e-4, 1e-5, 120),
-    "leg_mode_1e-3_disk_mode_1e-4_all_elements": (0.001, 1e-4, 0),
-    "leg_mode_3e-4_disk_mode_1e-4_all_elements": (3e-4, 1e-4, 0),
+GAIT_VARIANTS = {  # name: per part (leg, disk): (mode tol, ECSW tol, ECSW training states; 0: all elements)
+    "default_tolerances": ((0.0032, 0.001, 120), (0.0032, 0.001, 120)),
+    "leg_mode_1e-3_disk_mode_1e-4": ((0.001, 0.001, 120), (1e-4, 0.001, 120)),
+    "leg_mode_1e-3_disk_mode_1e-4_ecsw_400": ((0.001, 0.001, 400), (1e-4, 0.001, 400)),
+    "leg_mode_3e-4_disk_mode_1e-4": ((3e-4, 0.001, 120), (1e-4, 0.001, 120)),
+    "leg_mode_1e-4_disk_mode_1e-5": ((1e-4, 0.001, 120), (1e-5, 0.001, 120)),
+    "leg_mode_1e-3_disk_mode_1e-4_all_elements": ((0.001, 0.001, 0), (1e-4, 0.001, 0)),
+    "leg_mode_3e-4_disk_mode_1e-4_all_elements": ((3e-4, 0.001, 0), (1e-4, 0.001, 0)),
+    "leg_mode_3e-4_all_leg_elements": ((3e-4, 0.001, 0), (1e-4, 0.001, 120)),
+    "leg_mode_3e-4_leg_ecsw_1e-4": ((3e-4, 1e-4, 120), (1e-4, 0.001, 0)),
+    "leg_mode_3e-4_leg_ecsw_1e-4_400": ((3e-4, 1e-4, 400), (1e-4, 0.001, 0)),
+    "leg_mode_3e-4_leg_ecsw_3e-5_400": ((3e-4, 3e-5, 400), (1e-4, 0.001, 0)),
+    "leg_mode_1e-4_all_elements": ((1e-4, 0.001, 0), (1e-4, 0.001, 0)),
 }
 
 
+def _describe(part: tuple[float, float, int]) -> str:
+    mode_tol, hyper_tol, states = part
+    ecsw = "all elements" if not states else f"ECSW {hyper_tol:g} on {states} states"
+    return f"mode tol {mode_tol:g}, {ecsw}"
+
+
 def gait_study(seconds: float = 6.0, only: list[str] | None = None) -> dict[str, dict]:
-    """Reductions from the default snapshots plus :func:`gait_snapshots` (ECSW tolerance 0.001), at
-    the tolerances of :data:`GAIT_VARIANTS`; errors on the four test animations."""
+    """Reductions from the default snapshots plus :func:`gait_snapshots` at the tolerances of
+    :data:`GAIT_VARIANTS`; errors on the four test animations."""
     base, gaits = tie_snapshots("nodes"), gait_snapshots()
     snaps = {k: np.concatenate([base[k], gaits[k]]) for k in base}
     full = br.run_full(seconds)
     lm, dm = crawler_meshes(LegGeometry())
     out = {}
-    for name, (leg_tol, disk_tol, states) in GAIT_VARIANTS.items():
+    for name, variant in GAIT_VARIANTS.items():
         if only and name not in only:
             continue
         t0 = time.process_time()
-        leg = reduce_one(lm, snaps["leg"], leg_tol, 0.001, states or 120)
-        dsk = reduce_one(dm, snaps["disk"], disk_tol, 0.001, states or 120)
-        if not states:
-            leg, dsk = enriched(leg, lm, []), enriched(dsk, dm, [])
+        leg, dsk = (reduce_one(mesh, snaps[part], mode_tol, hyper_tol, states or 120)
+                    for mesh, part, (mode_tol, hyper_tol, states) in zip((lm, dm), ("leg", "disk"), variant))
+        leg, dsk = (enriched(red, mesh, []) if not states else red
+                    for red, mesh, (_, _, states) in zip((leg, dsk), (lm, dm), variant))
         print(f"{name}: reductions in {time.process_time() - t0:.0f} s CPU; leg {leg.num_modes} modes, "
               f"{len(leg.elements)} elements; disk {dsk.num_modes} modes, {len(dsk.elements)} elements", flush=True)
         t0 = time.process_time()
@@ -423,9 +437,6 @@ def distances_20s() -> dict[str, dict]:
                         ("gait_snapshots_leg_mode_1e-3_disk_mode_1e-4", gaits)):
         leg, dsk = B.reduce_part(lm, snaps["leg"], 0.001, 0.001), B.reduce_part(dm, snaps["disk"], 1e-4, 0.001)
         out[name] = evaluate(leg, dsk, full, seconds=20.0)
-    for res in out.values():
-        for v in res.values():
-            v["distance_rel_err"] = abs(v["distance_reduced_cm"] - v["distance_full_cm"]) / abs(v["distance_full_cm"])
     return out
 
 
@@ -448,6 +459,43 @@ def sensitivity(name: str, seconds: float = 6.0) -> dict:
         out[anim]["cpu_s"] = time.process_time() - t0
         print(anim, out[anim], flush=True)
     return out
+
+
+def plot_tradeoff(report: dict, path: Path) -> None:
+    """Worst and mean node error of the four 6-s animations against the speed-up over full order
+    (the full model's CPU from the ``sensitivity`` runs), for every reduction in ``report`` that
+    records its CPU time."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    full_cpu = sum(v["cpu_s"] for v in report["sensitivity/gravity_1e-6"]["result"].values())
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for prefix, colour in (("nodes_ties/", "tab:gray"), ("root_ties/", "tab:olive"), ("gaits/", "tab:blue")):
+        for key, entry in report.items():
+            res = entry["result"]
+            if not key.startswith(prefix) or "cpu_s_all_four" not in next(iter(res.values())):
+                continue
+            errs = [v["rel_rms"] * 100 for v in res.values()]
+            first = next(iter(res.values()))
+            speed = full_cpu / first["cpu_s_all_four"]
+            ax.plot([speed, speed], [np.mean(errs), max(errs)], color=colour, lw=1)
+            ax.scatter([speed], [max(errs)], color=colour, s=18)
+            ax.annotate(f"{first['leg_modes']}/{first['leg_elements']}", (speed, max(errs)), fontsize=6,
+                        xytext=(3, 2), textcoords="offset points")
+        ax.scatter([], [], color=colour, label={"nodes_ties/": "default snapshots, 4-node ties",
+                                                "root_ties/": "root-block ties",
+                                                "gaits/": "default + 10 random gaits"}[prefix])
+    ax.axhline(2.0, color="tab:red", ls="--", lw=1, label="target 2%")
+    ax.axvline(50.0, color="tab:red", ls=":", lw=1, label="target 50x")
+    ax.set_xscale("log")
+    ax.set_xlabel("speed-up over full order (CPU, four 6-s animations)")
+    ax.set_ylabel("rel. RMS node error, % (dot: worst of 4, line: to mean)")
+    ax.set_title("Reduced soft crawler: accuracy against speed (labels: leg modes / leg elements)", fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
 
 
 def main() -> None:
@@ -504,11 +552,14 @@ def main() -> None:
         if args.stage == f"sensitivity_{name}":
             put(f"sensitivity/{name}", sensitivity(name), f"full order against full order with {name} (6 s); "
                 "distance_reduced_cm is the perturbed run's")
-    if args.stage == "gaits":
-        for name, value in gait_study(only=[v for v in args.only.split(",") if v]).items():
-            leg_tol, disk_tol, states = GAIT_VARIANTS[name]
-            put(f"gaits/{name}", value, f"default + 10 random-gait snapshot designs, 6 s; leg mode tol {leg_tol:g}, "
-                f"disk mode tol {disk_tol:g}, ECSW 0.001 on {states} states")
+    if args.stage == "plot":
+        plot_tradeoff(json.loads(path.read_text()), br.OUT / "accuracy_vs_speed.png")
+    for stage, seconds in (("gaits", 6.0), ("gaits_20s", 20.0)):
+        if args.stage == stage:
+            for name, value in gait_study(seconds, only=[v for v in args.only.split(",") if v]).items():
+                leg_part, disk_part = GAIT_VARIANTS[name]
+                put(f"{stage}/{name}", value, f"default + 10 random-gait snapshot designs, {seconds:g} s; leg "
+                    f"{_describe(leg_part)}; disk {_describe(disk_part)}")
     for tie in TIE_MODES:
         if args.stage == f"{tie}_ties_snapshots":  # the slow halves of {tie}_ties, to run side by side
             tie_snapshots(tie)

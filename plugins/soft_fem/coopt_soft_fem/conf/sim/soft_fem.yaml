@@ -15,5 +15,5 @@ tangent_every: 1
 # Element rows in single precision for reduced bases (1.4x faster; auto | single | double).
 row_precision: auto
 leg: {}
-# Processes stepping a batch of designs (null: the free cores; one 20-s 6-leg episode costs ~3-4 s of CPU).
+# Processes stepping a batch of designs (null: the free cores; one 20-s 6-leg episode costs ~3.5-6 s of CPU).
 workers: "${by_budget:{smoke: 1, default: null, paper: null}}"

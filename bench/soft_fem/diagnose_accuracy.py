@@ -390,6 +390,8 @@ GAIT_VARIANTS = {  # name: per part (leg, disk): (mode tol, ECSW tol, ECSW train
     "leg_mode_1e-4_all_elements": ((1e-4, 0.001, 0), (1e-4, 0.001, 0)),
     "leg_mode_1e-3_leg_ecsw_1e-4_400": ((0.001, 1e-4, 400), (1e-4, 0.001, 120)),
     "leg_mode_3e-4_leg_ecsw_3e-4_400": ((3e-4, 3e-4, 400), (1e-4, 0.001, 120)),
+    "leg_mode_3e-4_leg_ecsw_1e-4_1000": ((3e-4, 1e-4, 1000), (1e-4, 0.001, 120)),
+    "leg_mode_3e-4_leg_ecsw_3e-4_1000": ((3e-4, 3e-4, 1000), (1e-4, 0.001, 120)),
 }
 
 

@@ -96,6 +96,18 @@ def evaluate(leg: PartReduction, dsk: PartReduction, full: dict, tie: str = "nod
     return out
 
 
+def timed_evaluate(leg: PartReduction, dsk: PartReduction, full: dict, **kw) -> dict:
+    """:func:`evaluate`, each animation's entry annotated with the reductions' sizes and the CPU
+    seconds of all four reduced runs."""
+    t0 = time.process_time()
+    res = evaluate(leg, dsk, full, **kw)
+    cpu = time.process_time() - t0
+    for v in res.values():
+        v.update(leg_modes=leg.num_modes, leg_elements=len(leg.elements), disk_modes=dsk.num_modes,
+                 disk_elements=len(dsk.elements), cpu_s_all_four=cpu)
+    return res
+
+
 def project(sc, xf: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Full-order positions ``xf (T, N, 3)`` of scene ``sc`` projected part by part onto its bases.
 
@@ -365,13 +377,7 @@ def tie_study(tie: str) -> dict[str, dict]:
     for name, (leg_tol, leg_hyper, disk_tol) in TIE_VARIANTS.items():
         leg = B.reduce_part(lm, snaps["leg"], leg_tol, leg_hyper)
         dsk = PartReduction.identity(dm) if disk_tol is None else B.reduce_part(dm, snaps["disk"], disk_tol, 0.001)
-        t0 = time.process_time()
-        res = evaluate(leg, dsk, full, tie=tie)
-        cpu = time.process_time() - t0
-        for v in res.values():
-            v.update(leg_modes=leg.num_modes, leg_elements=len(leg.elements), disk_modes=dsk.num_modes,
-                     disk_elements=len(dsk.elements), cpu_s_all_four=cpu)
-        out[name] = res
+        out[name] = timed_evaluate(leg, dsk, full, tie=tie)
     return out
 
 
@@ -419,13 +425,7 @@ def gait_study(seconds: float = 6.0, only: list[str] | None = None) -> dict[str,
                     for red, mesh, (_, _, states) in zip((leg, dsk), (lm, dm), variant))
         print(f"{name}: reductions in {time.process_time() - t0:.0f} s CPU; leg {leg.num_modes} modes, "
               f"{len(leg.elements)} elements; disk {dsk.num_modes} modes, {len(dsk.elements)} elements", flush=True)
-        t0 = time.process_time()
-        res = evaluate(leg, dsk, full, seconds=seconds)
-        cpu = time.process_time() - t0
-        for v in res.values():
-            v.update(leg_modes=leg.num_modes, leg_elements=len(leg.elements), disk_modes=dsk.num_modes,
-                     disk_elements=len(dsk.elements), cpu_s_all_four=cpu)
-        out[name] = res
+        out[name] = timed_evaluate(leg, dsk, full, seconds=seconds)
     return out
 
 

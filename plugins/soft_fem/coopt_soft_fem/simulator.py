@@ -15,7 +15,7 @@ from coopt_soft_fem.env import CrawlerEnv, PressureMap
 from coopt_soft_fem.fem.contact import ContactParams
 from coopt_soft_fem.fem.mesh import LegGeometry
 from coopt_soft_fem.fem.model import FullModel
-from coopt_soft_fem.fem.reduced import ROW_PRECISIONS, ReducedModel
+from coopt_soft_fem.fem.reduced import ReducedModel, check_row_precision
 from coopt_soft_fem.fem.robot import crawler_scene
 from coopt_soft_fem.fem.scene import SimParams
 
@@ -58,10 +58,7 @@ class SoftFemSimulator(EpisodicSimulator):
                               f"Valid options: {', '.join(repr(m) for m in MODES)}.")
         if not 0 < dt <= 0.05:
             raise ConfigError(f"sim.dt must lie in (0, 0.05] s; got {dt!r}.")
-        if row_precision not in ROW_PRECISIONS:
-            raise ConfigError(f"sim.row_precision '{row_precision}' is not a precision."
-                              f"{did_you_mean(row_precision, ROW_PRECISIONS)} Valid options: "
-                              f"{', '.join(repr(r) for r in ROW_PRECISIONS)}.")
+        check_row_precision(row_precision, "sim.row_precision")
         if not 0 < p_max <= 200:
             raise ConfigError(f"sim.p_max must lie in (0, 200] kPa; got {p_max!r}.")
         try:

@@ -28,7 +28,7 @@ import numba
 import numpy as np
 import scipy.linalg as sla
 
-from coopt_core.errors import ConfigError
+from coopt_core.errors import ConfigError, did_you_mean
 from coopt_soft_fem.fem.contact import friction_schedule
 from coopt_soft_fem.fem.elements import element_data
 from coopt_soft_fem.fem.model import ModelBase
@@ -41,6 +41,13 @@ _PRESSURE_TERMS: dict[int, tuple] = {}
 # assumes finite values (padding uses inf, and a singular solve must come out non-finite)
 _FAST = {"contract", "reassoc", "nsz", "arcp"}
 ROW_PRECISIONS = ("auto", "single", "double")  # SimParams.row_precision
+
+
+def check_row_precision(value: str, key: str = "row_precision") -> None:
+    """Raise :class:`ConfigError` unless ``value`` is one of :data:`ROW_PRECISIONS` (``key`` names it)."""
+    if value not in ROW_PRECISIONS:
+        raise ConfigError(f"{key} {value!r} is not a precision.{did_you_mean(value, ROW_PRECISIONS)} "
+                          f"Valid options: {', '.join(ROW_PRECISIONS)}.")
 
 
 def _row_dtype(precision: str, num_modes: int, num_nodes: int) -> type:
@@ -512,8 +519,7 @@ class ReducedModel(ModelBase):
         self.scene = scene
         prm = scene.params
         grav = np.asarray(prm.gravity, dtype=float)
-        if prm.row_precision not in ROW_PRECISIONS:
-            raise ConfigError(f"Unknown row_precision {prm.row_precision!r}; valid: {', '.join(ROW_PRECISIONS)}.")
+        check_row_precision(prm.row_precision)
         offsets, off = [], 0
         for p in scene.parts:
             if p.reduction is None:

@@ -402,11 +402,16 @@ def cmd_resume(args: list[str]) -> int:
 
 
 def cmd_eval(args: list[str]) -> int:
-    """``coopt eval RUN_DIR``: re-evaluate the final design and controller."""
+    """``coopt eval RUN_DIR [GROUP.KEY=VALUE ...]``: re-evaluate the final design and controller,
+    optionally under changed simulator or task settings (transfer evaluation)."""
     from coopt_core.checkpoint import write_json
+    from coopt_core.eval_overrides import apply_eval_overrides
     from coopt_core.runner import Run, load_run_config
 
     def options(parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("overrides", nargs="*", metavar="GROUP.KEY=VALUE",
+                            help="evaluate under changed simulator or task settings, e.g. sim.mode=full "
+                                 "(existing sim.* and task.* keys only; config.yaml is not changed)")
         parser.add_argument("--episodes", type=int, default=None,
                             help="episodes to average over (default: the algorithm's eval_episodes)")
         parser.add_argument("--seed", type=int, default=None,
@@ -414,10 +419,13 @@ def cmd_eval(args: list[str]) -> int:
                                  "its final evaluation; a fresh one removes the selection bias of best-of-N)")
 
     ns = _run_dir_arg("coopt eval", args, "Re-evaluate a run's final design and controller.", options)
-    ctx, algo = Run(load_run_config(ns.run_dir), ns.run_dir).load_finished()
+    cfg, tag = apply_eval_overrides(load_run_config(ns.run_dir), ns.overrides)
+    ctx, algo = Run(cfg, ns.run_dir).load_finished()
     out = algo.evaluate(ctx, episodes=ns.episodes, seed=ns.seed)
+    if ns.overrides:
+        out = {**out, "overrides": list(ns.overrides)}
     name = "eval" + ("" if ns.seed is None else f"_seed{ns.seed}") + (
-        "" if ns.episodes is None else f"_episodes{ns.episodes}")
+        "" if ns.episodes is None else f"_episodes{ns.episodes}") + tag
     write_json(ns.run_dir / f"{name}.json", out)
     for key, value in out.items():
         print(f"{key}: {value}")
@@ -480,7 +488,9 @@ commands:
   list                        registered design spaces, simulators, tasks, algorithms, ...
   info TYPE NAME              one component: plugin, config, and a space's size and default design
   resume RUN_DIR              continue a killed run from its last checkpoint
-  eval RUN_DIR [--seed S]     re-evaluate a run's final design and controller
+  eval RUN_DIR [--seed S] [sim.KEY=V ...]
+                              re-evaluate a run's final design and controller, optionally under
+                              changed simulator or task settings (e.g. sim.mode=full)
   report RUN_DIR              redraw a run's plots
   compare DIR...              aggregate runs or sweeps into a table and a plot
 

@@ -118,6 +118,17 @@ def test_sweep_then_compare_then_eval_and_report(cli):
     assert ev.returncode == 0, ev.stderr
     fresh = json.loads((runs[0] / "eval_seed7_episodes2.json").read_text())
     assert (fresh["seed"], fresh["episodes"]) == (7, 2) and (runs[0] / "eval.json").exists()
+    config_before = (runs[0] / "config.yaml").read_text()
+    ev = cli("eval", str(runs[0]), "sim.max_torque=0.5")
+    assert ev.returncode == 0, ev.stderr
+    weak = json.loads((runs[0] / "eval_sim.max_torque=0.5.json").read_text())
+    assert weak["overrides"] == ["sim.max_torque=0.5"]
+    # a quarter of the trained torque cannot swing the arm as high: the change reached the simulator
+    assert weak["best_score"] < json.loads((runs[0] / "eval.json").read_text())["best_score"]
+    assert (runs[0] / "config.yaml").read_text() == config_before
+    assert_user_error(cli("eval", str(runs[0]), "sim.max_torqe=0.5"), "no key 'sim.max_torqe'",
+                      "Did you mean 'max_torque'?")
+    assert_user_error(cli("eval", str(runs[0]), "algorithm.iterations=3"), "cannot change 'algorithm.iterations'")
     assert_user_error(cli("eval", str(runs[0]), "--episodes", "0"), "episodes must be >= 1; got 0")
     assert_user_error(cli("eval", str(runs[0]), "--seed", "-1"), "seed must be >= 0; got -1")
     (runs[0] / "plots" / "metrics.png").unlink()

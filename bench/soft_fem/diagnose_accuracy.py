@@ -407,22 +407,28 @@ def _describe(part: tuple[float, float, int]) -> str:
     return f"mode tol {mode_tol:g}, {ecsw}"
 
 
+def gait_variant_reductions(name: str) -> tuple[PartReduction, PartReduction]:
+    """(leg, disk) reductions of :data:`GAIT_VARIANTS` ``name`` from the default plus gait snapshots."""
+    base, gaits = tie_snapshots("nodes"), gait_snapshots()
+    snaps = {k: np.concatenate([base[k], gaits[k]]) for k in base}
+    lm, dm = crawler_meshes(LegGeometry())
+    parts = []
+    for mesh, part, (mode_tol, hyper_tol, states) in zip((lm, dm), ("leg", "disk"), GAIT_VARIANTS[name]):
+        red = reduce_one(mesh, snaps[part], mode_tol, hyper_tol, states or 120)
+        parts.append(enriched(red, mesh, []) if not states else red)
+    return parts[0], parts[1]
+
+
 def gait_study(seconds: float = 6.0, only: list[str] | None = None) -> dict[str, dict]:
     """Reductions from the default snapshots plus :func:`gait_snapshots` at the tolerances of
     :data:`GAIT_VARIANTS`; errors on the four test animations."""
-    base, gaits = tie_snapshots("nodes"), gait_snapshots()
-    snaps = {k: np.concatenate([base[k], gaits[k]]) for k in base}
     full = br.run_full(seconds)
-    lm, dm = crawler_meshes(LegGeometry())
     out = {}
-    for name, variant in GAIT_VARIANTS.items():
+    for name in GAIT_VARIANTS:
         if only and name not in only:
             continue
         t0 = time.process_time()
-        leg, dsk = (reduce_one(mesh, snaps[part], mode_tol, hyper_tol, states or 120)
-                    for mesh, part, (mode_tol, hyper_tol, states) in zip((lm, dm), ("leg", "disk"), variant))
-        leg, dsk = (enriched(red, mesh, []) if not states else red
-                    for red, mesh, (_, _, states) in zip((leg, dsk), (lm, dm), variant))
+        leg, dsk = gait_variant_reductions(name)
         print(f"{name}: reductions in {time.process_time() - t0:.0f} s CPU; leg {leg.num_modes} modes, "
               f"{len(leg.elements)} elements; disk {dsk.num_modes} modes, {len(dsk.elements)} elements", flush=True)
         out[name] = timed_evaluate(leg, dsk, full, seconds=seconds)

@@ -1,0 +1,87 @@
+"""Changed simulator and task settings for ``coopt eval``: transfer evaluation of a finished run.
+
+A run's design and controller are evaluated under settings it was not trained with, e.g. the full-order
+model instead of the reduction it trained on (``coopt eval RUN sim.mode=full``), another friction
+(``sim.friction=0.8``) or a longer episode (``task.episode_seconds=40``). Only the simulator and the
+task may change: the space, the algorithm and the controller must stay those the checkpoint holds.
+"""
+
+from __future__ import annotations
+
+import re
+
+from omegaconf import DictConfig, OmegaConf
+
+from coopt_core.errors import ConfigError, did_you_mean
+
+EVAL_GROUPS = ("sim", "task")
+_MISSING = object()
+
+
+def _parse(override: str) -> tuple[str, object]:
+    """``GROUP.KEY=VALUE`` as ``(dotted key, value)``; the value is parsed by OmegaConf's YAML rules."""
+    key, sep, text = override.partition("=")
+    key = key.strip()
+    if not sep or not key or key.startswith("+"):
+        raise ConfigError(
+            f"'{override}' is not a setting change. coopt eval takes GROUP.KEY=VALUE for an existing key "
+            f"of {' or '.join(EVAL_GROUPS)}, e.g. sim.mode=full."
+        )
+    try:
+        value = OmegaConf.select(OmegaConf.from_dotlist([f"value={text}"]), "value")
+    except Exception:  # noqa: BLE001 - anything OmegaConf cannot parse stays the literal text
+        value = text
+    return key, value
+
+
+def _check_key(cfg: DictConfig, key: str) -> None:
+    group, _, rest = key.partition(".")
+    if group not in EVAL_GROUPS or not rest:
+        raise ConfigError(
+            f"coopt eval cannot change '{key}': only the simulator and the task may differ from training "
+            f"({', '.join(g + '.KEY=VALUE' for g in EVAL_GROUPS)}); the space, algorithm and controller are "
+            "those of the checkpoint. Start a new run to change them."
+        )
+    if cfg.get(group) is None:
+        raise ConfigError(f"This run has no '{group}' settings, so '{key}' cannot be changed.")
+    if rest == "name" or rest.startswith("name."):
+        raise ConfigError(
+            f"coopt eval changes settings of the run's {group} ('{cfg[group].get('name')}'), not the component "
+            f"itself; '{key}' is not allowed."
+        )
+    parent_path, _, leaf = key.rpartition(".")
+    parent = OmegaConf.select(cfg, parent_path, default=_MISSING)
+    if not isinstance(parent, DictConfig) or leaf not in parent:
+        options = sorted(str(k) for k in parent.keys()) if isinstance(parent, DictConfig) else []
+        raise ConfigError(
+            f"The run's config has no key '{key}'.{did_you_mean(leaf, options)} "
+            f"Valid keys of {parent_path}: {', '.join(options) or '(none)'}."
+        )
+
+
+def apply_eval_overrides(cfg: DictConfig, overrides: list[str]) -> tuple[DictConfig, str]:
+    """A copy of a run's config with ``sim.*`` / ``task.*`` overrides applied.
+
+    Args:
+        cfg: The run's resolved config (left unchanged).
+        overrides: ``GROUP.KEY=VALUE`` strings; each key must already exist in the run's config.
+
+    Returns:
+        ``(changed copy, file-name tag)``; the tag is ``""`` without overrides, else ``"_"`` plus the
+        overrides joined with ``_`` (characters outside ``[A-Za-z0-9._=-]`` replaced by ``-``).
+
+    Raises:
+        ConfigError: A malformed override, a group other than ``sim`` and ``task``, a component name, or a
+            key the run's config does not have (with the valid keys).
+    """
+    out = OmegaConf.create(OmegaConf.to_container(cfg, resolve=False))
+    assert isinstance(out, DictConfig)
+    for override in overrides:
+        key, value = _parse(override)
+        _check_key(out, key)
+        OmegaConf.update(out, key, value, merge=False)
+    tag = "".join("_" + re.sub(r"[^A-Za-z0-9._=-]", "-", o) for o in overrides)
+    return out, tag
+
+
+__all__ = ["EVAL_GROUPS", "apply_eval_overrides"]

@@ -4,6 +4,8 @@ A run's design and controller are evaluated under settings it was not trained wi
 model instead of the reduction it trained on (``coopt eval RUN sim.mode=full``), another friction
 (``sim.friction=0.8``) or a longer episode (``task.episode_seconds=40``). Only the simulator and the
 task may change: the space, the algorithm and the controller must stay those the checkpoint holds.
+``+GROUP.KEY=VALUE`` adds a key the run's config lacks (a setting the component gained after the
+run); the component itself then checks it, as for a new run.
 """
 
 from __future__ import annotations
@@ -18,11 +20,13 @@ EVAL_GROUPS = ("sim", "task")
 _MISSING = object()
 
 
-def _parse(override: str) -> tuple[str, object]:
-    """``GROUP.KEY=VALUE`` as ``(dotted key, value)``; the value is parsed by OmegaConf's YAML rules."""
+def _parse(override: str) -> tuple[str, object, bool]:
+    """``[+]GROUP.KEY=VALUE`` as ``(dotted key, value, adds)``; the value is parsed by OmegaConf's YAML rules."""
     key, sep, text = override.partition("=")
     key = key.strip()
-    if not sep or not key or key.startswith("+"):
+    adds = key.startswith("+")
+    key = key[1:] if adds else key
+    if not sep or not key:
         raise ConfigError(
             f"'{override}' is not a setting change. coopt eval takes GROUP.KEY=VALUE for an existing key "
             f"of {' or '.join(EVAL_GROUPS)}, e.g. sim.mode=full."
@@ -31,10 +35,10 @@ def _parse(override: str) -> tuple[str, object]:
         value = OmegaConf.select(OmegaConf.from_dotlist([f"value={text}"]), "value")
     except Exception:  # noqa: BLE001 - anything OmegaConf cannot parse stays the literal text
         value = text
-    return key, value
+    return key, value, adds
 
 
-def _check_key(cfg: DictConfig, key: str) -> None:
+def _check_key(cfg: DictConfig, key: str, adds: bool) -> None:
     group, _, rest = key.partition(".")
     if group not in EVAL_GROUPS or not rest:
         raise ConfigError(
@@ -51,11 +55,16 @@ def _check_key(cfg: DictConfig, key: str) -> None:
         )
     parent_path, _, leaf = key.rpartition(".")
     parent = OmegaConf.select(cfg, parent_path, default=_MISSING)
+    if adds and isinstance(parent, DictConfig):
+        if leaf in parent:
+            raise ConfigError(f"The run's config already has '{key}'; change it with '{key}=...' (no '+').")
+        return
     if not isinstance(parent, DictConfig) or leaf not in parent:
         options = sorted(str(k) for k in parent.keys()) if isinstance(parent, DictConfig) else []
         raise ConfigError(
             f"The run's config has no key '{key}'.{did_you_mean(leaf, options)} "
-            f"Valid keys of {parent_path}: {', '.join(options) or '(none)'}."
+            f"Valid keys of {parent_path}: {', '.join(options) or '(none)'} "
+            f"('+{key}=...' adds a key the run predates)."
         )
 
 
@@ -64,23 +73,24 @@ def apply_eval_overrides(cfg: DictConfig, overrides: list[str]) -> tuple[DictCon
 
     Args:
         cfg: The run's resolved config (left unchanged).
-        overrides: ``GROUP.KEY=VALUE`` strings; each key must already exist in the run's config.
+        overrides: ``GROUP.KEY=VALUE`` strings, each key already in the run's config, or
+            ``+GROUP.KEY=VALUE`` for one it lacks.
 
     Returns:
         ``(changed copy, file-name tag)``; the tag is ``""`` without overrides, else ``"_"`` plus the
         overrides joined with ``_`` (characters outside ``[A-Za-z0-9._=-]`` replaced by ``-``).
 
     Raises:
-        ConfigError: A malformed override, a group other than ``sim`` and ``task``, a component name, or a
-            key the run's config does not have (with the valid keys).
+        ConfigError: A malformed override, a group other than ``sim`` and ``task``, a component name, a
+            key the run's config does not have (with the valid keys), or ``+`` on one it has.
     """
     out = OmegaConf.create(OmegaConf.to_container(cfg, resolve=False))
     assert isinstance(out, DictConfig)
     for override in overrides:
-        key, value = _parse(override)
-        _check_key(out, key)
+        key, value, adds = _parse(override)
+        _check_key(out, key, adds)
         OmegaConf.update(out, key, value, merge=False)
-    tag = "".join("_" + re.sub(r"[^A-Za-z0-9._=-]", "-", o) for o in overrides)
+    tag = "".join("_" + re.sub(r"[^A-Za-z0-9._=-]", "-", o.lstrip("+")) for o in overrides)
     return out, tag
 
 

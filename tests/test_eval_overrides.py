@@ -25,6 +25,8 @@ def test_overrides_change_a_copy_with_typed_values(cfg):
     assert (cfg.sim.mode, cfg.sim.friction) == ("reduced", 1.2)  # the run's own config is untouched
     assert tag == "_sim.mode=full_sim.friction=0.8_task.episode_seconds=40_sim.pressure_map.real=-5-80-"
     assert apply_eval_overrides(cfg, []) == (cfg, "")
+    added, tag = apply_eval_overrides(cfg, ["+sim.preset=accurate"])  # a key the run predates
+    assert added.sim.preset == "accurate" and "preset" not in cfg.sim and tag == "_sim.preset=accurate"
 
 
 @pytest.mark.parametrize("override, fragment", [
@@ -34,7 +36,9 @@ def test_overrides_change_a_copy_with_typed_values(cfg):
     ("space.name=x", "cannot change 'space.name'"),
     ("sim.name=mujoco", "not the component itself"),
     ("sim", "is not a setting change"),
-    ("+sim.new=1", "is not a setting change"),
+    ("+sim.mode=full", "already has 'sim.mode'; change it with 'sim.mode=...' (no '+')"),
+    ("+algorithm.lr=1", "cannot change 'algorithm.lr'"),
+    ("=1", "is not a setting change"),
 ])
 def test_bad_overrides_name_the_key_and_the_options(cfg, override, fragment):
     with pytest.raises(ConfigError) as err:

@@ -31,7 +31,7 @@ from coopt_soft_fem.fem.mesh import LegGeometry  # noqa: E402
 from coopt_soft_fem.fem.reduced import ReducedModel  # noqa: E402
 from coopt_soft_fem.fem.scene import SimParams  # noqa: E402
 from coopt_soft_fem.reduction.build import cache_dir, load_reductions  # noqa: E402
-from coopt_soft_fem.reduction.snapshots import animate, gray_code  # noqa: E402
+from coopt_soft_fem.reduction.snapshots import TEST_ANIMATION_DESIGNS, animate, gray_code  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "results"
 PMAP = PressureMap()
@@ -57,11 +57,12 @@ def animations(seconds: float):
         on = int(t / 1.0) % 2 == 0
         return np.array([hi if on else 0.0, 0.0 if on else hi, 0.0])
 
+    d = TEST_ANIMATION_DESIGNS
     return {
-        "hamiltonian": ((1, 2, 0, 0, 3, 4, 0, 0), 4, hamiltonian),
-        "baseline_gait": ((1, 1, 0, 0, 2, 2, 0, 0), 3, baseline),
-        "two_legs_90deg": ((1, 0, 2, 0, 0, 0, 0, 0), 3, alternate),
-        "six_legs_two_groups": ((1, 2, 1, 0, 2, 1, 2, 0), 3, alternate),
+        "hamiltonian": (d["hamiltonian"], 4, hamiltonian),
+        "baseline_gait": (d["baseline_gait"], 3, baseline),
+        "two_legs_90deg": (d["two_legs_90deg"], 3, alternate),
+        "six_legs_two_groups": (d["six_legs_two_groups"], 3, alternate),
     }
 
 

@@ -39,9 +39,9 @@ Tie modes (cached in ``$COOPT_SOFT_FEM_CACHE``; the slow halves of each run side
 Richer snapshots (session 9; the slow half ``gait_snapshots``, about 19 CPU-minutes, cached):
 
 - ``gaits``: the default snapshots plus 6-s full-order random crawling gaits of 10 designs with 3-6
-  legs (:func:`gait_runs`: sine or square waves of random period and phase per leg, no leg layout
-  of a test animation), POD and ECSW at the tolerances of :data:`GAIT_VARIANTS` (``--only`` picks
-  some), errors on the four 6-s animations;
+  legs (:func:`~coopt_soft_fem.reduction.snapshots.random_gait_runs`: sine or square waves of
+  random period and phase per leg, no leg layout of a test animation), POD and ECSW at the
+  tolerances of :data:`GAIT_VARIANTS` (``--only`` picks some), errors on the four 6-s animations;
 - ``gaits_20s``: the same on the 20-s animations (with the crawl distances);
 - ``distances_20s``: the 20-s errors and crawl distances of the shipped reduction and of the finer
   leg basis from the default and from the richer snapshots;
@@ -154,71 +154,23 @@ def extra_snapshots() -> dict:
     return cached_snapshots("snapshots_diagnosis_extra", designs=EXTRA_DESIGNS)
 
 
-def _layout_class(design) -> tuple[int, ...]:
-    """The occupied slots up to rotations and reflections of the disk (8 slots)."""
-    occ = [int(r > 0) for r in design]
-    views = []
-    for k in range(8):
-        rot = occ[k:] + occ[:k]
-        views += [tuple(rot), tuple(rot[::-1])]
-    return min(views)
-
-
-def gait_runs(count: int = 10, seconds: float = 6.0, seed: int = 7) -> list[tuple[tuple[int, ...], int, object]]:
-    """Random crawling animations for snapshots: ``count`` designs of 3-6 legs (none with the leg
-    layout of a test animation, up to rotations and reflections), each leg on its own regulator,
-    driven by a sine or a square wave of random period (1.5-5 s) and phase, full range."""
-    rng = np.random.default_rng(seed)
-    hi = float(br.PMAP(np.array([90.0]))[0])
-    banned = {_layout_class(d) for d, _, _ in br.animations(seconds).values()}
-    runs = []
-    while len(runs) < count:
-        n = int(rng.integers(3, 7))
-        slots = np.sort(rng.choice(8, n, replace=False))
-        design = [0] * 8
-        for i, s in enumerate(slots):
-            design[s] = i + 1
-        if _layout_class(design) in banned:
-            continue
-        banned.add(_layout_class(design))  # one run per layout
-        period, phase = rng.uniform(1.5, 5.0, n), rng.uniform(0, 2 * np.pi, n)
-        square = rng.random(n) < 0.4
-
-        def targets(t, period=period, phase=phase, square=square):
-            s = np.sin(2 * np.pi * t / period + phase)
-            return hi * np.where(square, s > 0, 0.5 + 0.5 * s)
-
-        runs.append((tuple(design), n, targets))
-    return runs
-
-
-def gait_snapshots(seconds: float = 6.0) -> dict:
-    """Full-order snapshots of :func:`gait_runs` (cached as ``snapshots_gaits.npz``; ~3 CPU-min a run)."""
-    path = B.cache_dir() / "snapshots_gaits.npz"
+def gait_snapshots() -> dict:
+    """Full-order snapshots of 10 random crawling gaits
+    (:func:`~coopt_soft_fem.reduction.build.collect_gait_snapshots`, cached as ``snapshots_gaits_10.npz``,
+    as ``build_reductions --preset accurate`` does; ~2 CPU-min a run)."""
+    path = B.cache_dir() / "snapshots_gaits_10.npz"
     if path.exists():
         with np.load(path) as z:
             return {"leg": z["leg"], "disk": z["disk"]}
-    legs, disks = [], []
-    for design, n, targets in gait_runs(seconds=seconds):
-        t0 = time.process_time()
-        out = animate(design, n, targets, seconds, LegGeometry(), SimParams(), rate=br.RATE, every=2)
-        print(f"gait snapshots of {design}: {len(out['disk'])} states, {time.process_time() - t0:.0f} s CPU"
-              f"{' UNSTABLE' if out['unstable'] else ''}", flush=True)
-        legs.append(out["leg"])
-        disks.append(out["disk"])
-    snaps = {"leg": np.concatenate(legs), "disk": np.concatenate(disks)}
+    snaps = B.collect_gait_snapshots(LegGeometry(), float(br.PMAP(np.array([90.0]))[0]), 10, rate=br.RATE)
     np.savez_compressed(path, **snaps)
     return snaps
 
 
 def reduce_one(mesh, snapshots: np.ndarray, mode_tol: float, hyper_tol: float, max_snapshots: int) -> PartReduction:
-    """:func:`~coopt_soft_fem.reduction.build.reduce_part` with ECSW trained on ``max_snapshots`` states."""
-    orig = E.ecsw
-    B.ecsw = lambda *a, **k: orig(*a, max_snapshots=max_snapshots, **k)
-    try:
-        return B.reduce_part(mesh, snapshots, mode_tol, hyper_tol)
-    finally:
-        B.ecsw = orig
+    """:func:`~coopt_soft_fem.reduction.build.reduce_part` with ECSW trained on ``max_snapshots`` states
+    (0: every element at weight 1)."""
+    return B.reduce_part(mesh, snapshots, mode_tol, hyper_tol, max_snapshots)
 
 
 def reduce(snaps: dict, mode_tol: float, hyper_tol: float, max_snapshots: int):
@@ -414,8 +366,7 @@ def gait_variant_reductions(name: str) -> tuple[PartReduction, PartReduction]:
     lm, dm = crawler_meshes(LegGeometry())
     parts = []
     for mesh, part, (mode_tol, hyper_tol, states) in zip((lm, dm), ("leg", "disk"), GAIT_VARIANTS[name]):
-        red = reduce_one(mesh, snaps[part], mode_tol, hyper_tol, states or 120)
-        parts.append(enriched(red, mesh, []) if not states else red)
+        parts.append(reduce_one(mesh, snaps[part], mode_tol, hyper_tol, states))
     return parts[0], parts[1]
 
 

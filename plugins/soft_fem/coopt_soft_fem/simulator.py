@@ -18,6 +18,7 @@ from coopt_soft_fem.fem.model import FullModel
 from coopt_soft_fem.fem.reduced import ReducedModel, check_row_precision
 from coopt_soft_fem.fem.robot import crawler_scene
 from coopt_soft_fem.fem.scene import SimParams
+from coopt_soft_fem.reduction.presets import get_preset
 
 MODES = ("reduced", "full")
 
@@ -29,6 +30,8 @@ class SoftFemSimulator(EpisodicSimulator):
         mode: ``"reduced"`` (modular POD + ECSW, cached reduction) or ``"full"``.
         mode_tol: POD tolerance of the reduction to load.
         hyper_tol: ECSW tolerance of the reduction to load.
+        preset: A named reduction recipe (:mod:`coopt_soft_fem.reduction.presets`, e.g. ``"accurate"``)
+            to load instead of the ``mode_tol`` / ``hyper_tol`` one; None: the tolerances.
         dt: Time step (s).
         rayleigh_mass: Rayleigh mass coefficient.
         rayleigh_stiffness: Rayleigh stiffness coefficient.
@@ -49,7 +52,7 @@ class SoftFemSimulator(EpisodicSimulator):
     tasks: ClassVar[tuple[str, ...]] = ("crawl",)
 
     def __init__(self, mode: str = "reduced", mode_tol: float = 0.0032, hyper_tol: float = 0.001,
-                 dt: float = 0.01, rayleigh_mass: float = 0.1, rayleigh_stiffness: float = 0.1,
+                 preset: str | None = None, dt: float = 0.01, rayleigh_mass: float = 0.1, rayleigh_stiffness: float = 0.1,
                  friction: float = 1.2, p_max: float = 90.0, rate: float = 150.0, control_period: float = 1.0,
                  pressure_map: dict | None = None, tangent_every: int = 1, row_precision: str = "auto",
                  leg: dict | None = None, workers: int | None = 1) -> None:
@@ -59,6 +62,7 @@ class SoftFemSimulator(EpisodicSimulator):
         if not 0 < dt <= 0.05:
             raise ConfigError(f"sim.dt must lie in (0, 0.05] s; got {dt!r}.")
         check_row_precision(row_precision, "sim.row_precision")
+        self.preset = None if preset is None else get_preset(str(preset))
         if not 0 < p_max <= 200:
             raise ConfigError(f"sim.p_max must lie in (0, 200] kPa; got {p_max!r}.")
         try:
@@ -87,7 +91,7 @@ class SoftFemSimulator(EpisodicSimulator):
             from coopt_soft_fem.reduction.build import load_reductions
 
             self._reductions = load_reductions(self.geom, self.mode_tol, self.hyper_tol,
-                                               float(self.pressure_map(np.array([90.0]))[0]))
+                                               float(self.pressure_map(np.array([90.0]))[0]), self.preset)
         return self._reductions
 
     def build_model(self, design: Design, mode: str | None = None):

@@ -13,7 +13,15 @@ from coopt_soft_fem.reduction import build as B
 from coopt_soft_fem.reduction.nnls import nnls_tol
 from coopt_soft_fem.reduction.part import PartReduction
 from coopt_soft_fem.reduction.pod import orthonormal_basis, pod_basis, rigid_planar_modes
-from coopt_soft_fem.reduction.snapshots import animate, gray_code, hypercube_schedule
+from coopt_soft_fem.reduction.presets import PartRecipe, ReductionPreset, get_preset
+from coopt_soft_fem.reduction.snapshots import (
+    TEST_ANIMATION_DESIGNS,
+    animate,
+    gray_code,
+    hypercube_schedule,
+    layout_class,
+    random_gait_runs,
+)
 
 from coopt_core.errors import ConfigError
 
@@ -222,6 +230,46 @@ def test_reduction_file_roundtrip_and_cache_errors(tmp_path, monkeypatch, tiny_s
     (tmp_path / "bad.npz").write_text("not a zip")
     with pytest.raises(ConfigError, match="Cannot read"):
         PartReduction.load(tmp_path / "bad.npz")
+
+
+def test_presets_build_and_load_by_name(tmp_path, monkeypatch, tiny_snapshots):
+    monkeypatch.setattr(B, "PACKAGED", tmp_path / "none")
+    monkeypatch.setenv("COOPT_SOFT_FEM_CACHE", str(tmp_path / "cache"))
+    preset = ReductionPreset("tiny", "a test recipe", leg=PartRecipe(1e-3, 0.01, 60), disk=PartRecipe(1e-3, 0.5, 0))
+    leg, dsk = B.build_preset(preset, TINY, 300.0, snapshots=tiny_snapshots, log=lambda *a: None)
+    leg_mesh, disk_mesh = crawler_meshes(TINY)
+    assert 0 < len(leg.elements) < leg_mesh.num_tets and leg.info["ecsw_states"] == 60
+    # ecsw_states=0: every element at weight 1, whatever the ECSW tolerance
+    np.testing.assert_array_equal(dsk.elements, np.arange(disk_mesh.num_tets))
+    np.testing.assert_array_equal(dsk.weights, 1.0)
+    back_leg, back_disk = B.load_reductions(TINY, p_max=300.0, preset=preset)
+    np.testing.assert_array_equal(back_leg.basis, leg.basis)
+    assert back_disk.info["preset"] == "tiny"
+    assert B.reduction_key(TINY, 0.0, 0.0, 300.0, preset) != B.reduction_key(TINY, 1e-3, 0.01, 300.0)
+    with pytest.raises(ConfigError, match="build_reductions --preset accurate"):
+        B.load_reductions(TINY, preset=get_preset("accurate"))
+    with pytest.raises(ConfigError, match="'acurate' is not a reduction preset. Did you mean 'accurate'"):
+        get_preset("acurate")
+
+
+def test_shipped_accurate_preset_loads():
+    """The reduction of docs/soft_fem_results.md's session 9 (139 leg modes, 614 elements) ships."""
+    leg, dsk = B.load_reductions(M.LegGeometry(), preset=get_preset("accurate"))
+    assert (leg.num_modes, len(leg.elements)) == (139, 614)
+    assert len(dsk.elements) == crawler_meshes(M.LegGeometry())[1].num_tets
+
+
+def test_random_gait_runs_avoid_the_test_layouts():
+    runs = random_gait_runs(10, 300.0)
+    designs = [d for d, _, _ in runs]
+    assert designs == [d for d, _, _ in random_gait_runs(10, 300.0)]  # seeded
+    classes = {layout_class(d) for d in designs}
+    assert len(classes) == 10 and not classes & {layout_class(d) for d in TEST_ANIMATION_DESIGNS.values()}
+    assert layout_class((1, 0, 2, 0, 0, 0, 0, 0)) == layout_class((0, 0, 0, 0, 0, 1, 0, 1))  # rotated + mirrored
+    for design, n, targets in runs:
+        assert 3 <= n <= 6 and sorted(r for r in design if r) == list(range(1, n + 1))  # one regulator per leg
+        p = np.array([targets(t) for t in np.linspace(0, 6, 61)])
+        assert p.shape == (61, n) and p.min() >= 0 and p.max() <= 300.0 and p.max() > 250.0
 
 
 @pytest.mark.parametrize("design", [(1, 0, 0, 2, 0, 0, 0, 0), (1, 0, 2, 0, 1, 0, 2, 0)])

@@ -111,6 +111,8 @@ def test_bad_parameters_raise():
         SoftFemSimulator(mode="reduce")
     with pytest.raises(ConfigError, match="row_precision 'singel'.*Did you mean 'single'"):
         SoftFemSimulator(row_precision="singel")
+    with pytest.raises(ConfigError, match="sim.preset 'acurate' is not a reduction preset. Did you mean 'accurate'"):
+        SoftFemSimulator(preset="acurate")
     with pytest.raises(ConfigError, match="unknown field"):
         SoftFemSimulator(leg={"chambers": 3})
     with pytest.raises(ConfigError, match="pressure_map"):

@@ -17,13 +17,15 @@ from pathlib import Path
 import numpy as np
 
 from coopt_core.errors import ConfigError
+from coopt_soft_fem.env import PressureMap
 from coopt_soft_fem.fem.mesh import DEFAULT_LEG, LegGeometry
 from coopt_soft_fem.fem.robot import crawler_meshes
 from coopt_soft_fem.fem.scene import SimParams
 from coopt_soft_fem.reduction.ecsw import ecsw
 from coopt_soft_fem.reduction.part import PartReduction
 from coopt_soft_fem.reduction.pod import orthonormal_basis, pod_basis, rigid_planar_modes
-from coopt_soft_fem.reduction.snapshots import animate, hypercube_schedule
+from coopt_soft_fem.reduction.presets import ReductionPreset
+from coopt_soft_fem.reduction.snapshots import animate, hypercube_schedule, random_gait_runs
 
 RECIPE_VERSION = 1
 PACKAGED = Path(__file__).resolve().parent.parent / "data" / "reductions"
@@ -41,10 +43,15 @@ def cache_dir() -> Path:
     return Path(os.environ.get("COOPT_SOFT_FEM_CACHE", Path.home() / ".cache" / "coopt_soft_fem"))
 
 
-def reduction_key(geom: LegGeometry, mode_tol: float, hyper_tol: float, p_max: float) -> str:
-    """Cache key: mesh hashes, tolerances, snapshot recipe."""
+def reduction_key(geom: LegGeometry, mode_tol: float, hyper_tol: float, p_max: float,
+                  preset: ReductionPreset | None = None) -> str:
+    """Cache key: mesh hashes, tolerances (or the preset's recipe), snapshot recipe."""
     leg, dsk = crawler_meshes(geom)
-    blob = json.dumps({"leg": leg.key(), "disk": dsk.key(), "mode_tol": mode_tol, "hyper_tol": hyper_tol,
+    recipe: dict = {"mode_tol": mode_tol, "hyper_tol": hyper_tol}
+    if preset is not None:  # the recipe, not its description
+        recipe = {"preset": preset.name, "leg": asdict(preset.leg), "disk": asdict(preset.disk),
+                  "gait_snapshots": preset.gait_snapshots}
+    blob = json.dumps({"leg": leg.key(), "disk": dsk.key(), **recipe,
                        "p_max": p_max, "recipe": RECIPE_VERSION, "designs": SNAPSHOT_DESIGNS})
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
@@ -68,8 +75,30 @@ def collect_snapshots(geom: LegGeometry, p_max: float, rate: float, params: SimP
     return {"leg": np.concatenate(legs), "disk": np.concatenate(disks)}
 
 
-def reduce_part(mesh, snapshots: np.ndarray, mode_tol: float, hyper_tol: float) -> PartReduction:
+def collect_gait_snapshots(geom: LegGeometry, p_on: float, count: int, rate: float = 150.0 * PressureMap().slope,
+                           seconds: float = 6.0, params: SimParams | None = None, every: int = 2,
+                           log=print) -> dict[str, np.ndarray]:
+    """Full-order snapshots of ``count`` random crawling gaits
+    (:func:`~coopt_soft_fem.reduction.snapshots.random_gait_runs`), ``seconds`` each, with the
+    regulators' slew ``rate`` (simulator kPa/s; default: the real 150 kPa/s through the default
+    pressure map); leg snapshots in the slot-0 frame."""
+    legs, disks = [], []
+    for design, n, targets in random_gait_runs(count, p_on):
+        t0 = time.process_time()
+        out = animate(design, n, targets, seconds, geom, params or SimParams(), rate=rate, every=every)
+        log(f"  gait snapshots of {design}: {len(out['disk'])} states, {time.process_time() - t0:.0f} s CPU"
+            f"{' (UNSTABLE, truncated)' if out['unstable'] else ''}")
+        legs.append(out["leg"])
+        disks.append(out["disk"])
+    return {"leg": np.concatenate(legs), "disk": np.concatenate(disks)}
+
+
+def reduce_part(mesh, snapshots: np.ndarray, mode_tol: float, hyper_tol: float,
+                ecsw_states: int = 120) -> PartReduction:
     """POD (plus planar rigid modes) and ECSW of one part from its snapshots.
+
+    ECSW trains on ``ecsw_states`` evenly spaced snapshots; ``ecsw_states=0`` skips it and keeps
+    every element at weight 1.
 
     The planar rigid modes (translations, yaw about the disk axis) are always in the basis, so they
     are projected out of the snapshot displacements before the SVD; otherwise the robot's travel
@@ -82,8 +111,11 @@ def reduce_part(mesh, snapshots: np.ndarray, mode_tol: float, hyper_tol: float) 
     disp = disp - (disp @ flat) @ flat.T
     pod, sv = pod_basis(disp.reshape(snapshots.shape), mode_tol)
     basis = orthonormal_basis([rigid, pod])
-    elements, weights, res = ecsw(mesh, basis, snapshots, hyper_tol)
-    info = {"mode_tol": mode_tol, "hyper_tol": hyper_tol, "pod_modes": int(pod.shape[2]),
+    if ecsw_states:
+        elements, weights, res = ecsw(mesh, basis, snapshots, hyper_tol, max_snapshots=ecsw_states)
+    else:
+        elements, weights, res = np.arange(mesh.num_tets), np.ones(mesh.num_tets), 0.0
+    info = {"mode_tol": mode_tol, "hyper_tol": hyper_tol, "ecsw_states": ecsw_states, "pod_modes": int(pod.shape[2]),
             "modes": int(basis.shape[2]), "elements": int(len(elements)), "total_elements": int(mesh.num_tets),
             "ecsw_residual": res, "snapshots": int(len(snapshots)), "singular_values": sv[:60].tolist(),
             "build_seconds": time.time() - t0}
@@ -107,14 +139,44 @@ def build_reductions(geom: LegGeometry = DEFAULT_LEG, mode_tol: float = 0.0032, 
     return red_leg, red_disk
 
 
+def build_preset(preset: ReductionPreset, geom: LegGeometry = DEFAULT_LEG, p_max: float = 343.5,
+                 snapshots: dict | None = None, gait_snapshots: dict | None = None,
+                 log=print) -> tuple[PartReduction, PartReduction]:
+    """Build the leg and disk reductions of a preset and write them to the cache.
+
+    Args:
+        preset: The recipe.
+        geom: Leg geometry.
+        p_max: Simulated pressure of the "on" state (kPa).
+        snapshots: The hypercube snapshots (:func:`collect_snapshots`; collected if None).
+        gait_snapshots: The preset's gait snapshots (:func:`collect_gait_snapshots`; collected if None
+            and the preset has any).
+    """
+    leg, dsk = crawler_meshes(geom)
+    snaps = snapshots or collect_snapshots(geom, p_max, 600.0, log=log)
+    if preset.gait_snapshots:
+        gaits = gait_snapshots or collect_gait_snapshots(geom, p_max, preset.gait_snapshots, log=log)
+        snaps = {k: np.concatenate([snaps[k], gaits[k]]) for k in ("leg", "disk")}
+    reds = [reduce_part(mesh, snaps[name], part.mode_tol, part.hyper_tol, part.ecsw_states)
+            for mesh, name, part in ((leg, "leg", preset.leg), (dsk, "disk", preset.disk))]
+    key = reduction_key(geom, 0.0, 0.0, p_max, preset)
+    for name, red in zip(("leg", "disk"), reds):
+        red.info.update(geometry=asdict(geom), preset=preset.name)
+        red.save(cache_dir() / f"{key}_{name}.npz")
+    log(f"  preset {preset.name}: leg {reds[0].info['modes']} modes, {reds[0].info['elements']}/{leg.num_tets} "
+        f"elements; disk {reds[1].info['modes']} modes, {reds[1].info['elements']}/{dsk.num_tets} elements "
+        f"-> {cache_dir()}")
+    return reds[0], reds[1]
+
+
 def load_reductions(geom: LegGeometry = DEFAULT_LEG, mode_tol: float = 0.0032, hyper_tol: float = 0.001,
-                    p_max: float = 343.5) -> tuple[PartReduction, PartReduction]:
-    """Load cached (or packaged) leg and disk reductions.
+                    p_max: float = 343.5, preset: ReductionPreset | None = None) -> tuple[PartReduction, PartReduction]:
+    """Load cached (or packaged) leg and disk reductions (of ``preset`` if given, else of the tolerances).
 
     Raises:
         ConfigError: If none was built for these meshes and tolerances, with the command that builds it.
     """
-    key = reduction_key(geom, mode_tol, hyper_tol, p_max)
+    key = reduction_key(geom, 0.0, 0.0, p_max, preset) if preset else reduction_key(geom, mode_tol, hyper_tol, p_max)
     for folder in (cache_dir(), PACKAGED):
         paths = [folder / f"{key}_{n}.npz" for n in ("leg", "disk")]
         if all(p.exists() for p in paths):
@@ -123,6 +185,13 @@ def load_reductions(geom: LegGeometry = DEFAULT_LEG, mode_tol: float = 0.0032, h
             red[0].check_mesh(leg)
             red[1].check_mesh(dsk)
             return red[0], red[1]
+    if preset is not None:
+        raise ConfigError(
+            f"The '{preset.name}' reduction of this crawler (key {key}, leg geometry {geom}) is not cached in "
+            f"{cache_dir()} or shipped in {PACKAGED}. Build it once with 'python -m "
+            f"coopt_soft_fem.build_reductions --preset {preset.name}' (full-order snapshots: about "
+            f"{10 + 3 * preset.gait_snapshots} CPU-minutes), or use sim.preset=null or sim.mode=full."
+        )
     raise ConfigError(
         f"No reduction of this crawler (key {key}: mode_tol={mode_tol}, hyper_tol={hyper_tol}, "
         f"leg geometry {geom}) is cached in {cache_dir()} or shipped in {PACKAGED}. Build it once with "

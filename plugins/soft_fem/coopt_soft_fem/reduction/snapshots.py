@@ -76,3 +76,57 @@ def animate(design: Sequence[int], n_regulators: int, targets: Schedule, duratio
                 legs.append(model.part_positions(i) @ part.rotation)  # back into the slot-0 frame
     return {"positions": np.asarray(pos), "leg": np.asarray(legs), "disk": np.asarray(disks),
             "centre": np.asarray(centre), "unstable": model.unstable, "model": model}
+
+
+# The layouts of the four test animations (bench/soft_fem/bench_reduction.py): snapshot gaits avoid them,
+# so that the accuracy measured on the animations is not measured on training data.
+TEST_ANIMATION_DESIGNS: dict[str, tuple[int, ...]] = {
+    "hamiltonian": (1, 2, 0, 0, 3, 4, 0, 0),
+    "baseline_gait": (1, 1, 0, 0, 2, 2, 0, 0),
+    "two_legs_90deg": (1, 0, 2, 0, 0, 0, 0, 0),
+    "six_legs_two_groups": (1, 2, 1, 0, 2, 1, 2, 0),
+}
+
+
+def layout_class(design: Sequence[int]) -> tuple[int, ...]:
+    """The occupied slots of an 8-slot design up to rotations and reflections of the disk."""
+    occ = [int(r > 0) for r in design]
+    views = []
+    for k in range(len(occ)):
+        rot = occ[k:] + occ[:k]
+        views += [tuple(rot), tuple(rot[::-1])]
+    return min(views)
+
+
+def random_gait_runs(count: int, p_on: float, seed: int = 7,
+                     avoid: Sequence[Sequence[int]] = tuple(TEST_ANIMATION_DESIGNS.values())
+                     ) -> list[tuple[tuple[int, ...], int, Schedule]]:
+    """Random crawling animations for snapshots: ``count`` designs of 3-6 legs, one per leg layout
+    (up to rotations and reflections) and none with the layout of a design in ``avoid``, each leg on
+    its own regulator, driven by a sine (60%) or a square wave (40%) of random period (1.5-5 s) and
+    phase between 0 and ``p_on`` (simulator kPa).
+
+    Returns:
+        ``[(design, regulators, targets(t)), ...]`` for :func:`animate`.
+    """
+    rng = np.random.default_rng(seed)
+    banned = {layout_class(d) for d in avoid}
+    runs: list[tuple[tuple[int, ...], int, Schedule]] = []
+    while len(runs) < count:
+        n = int(rng.integers(3, 7))
+        slots = np.sort(rng.choice(8, n, replace=False))
+        design = [0] * 8
+        for i, s in enumerate(slots):
+            design[s] = i + 1
+        if layout_class(design) in banned:
+            continue
+        banned.add(layout_class(design))
+        period, phase = rng.uniform(1.5, 5.0, n), rng.uniform(0, 2 * np.pi, n)
+        square = rng.random(n) < 0.4
+
+        def targets(t: float, period=period, phase=phase, square=square) -> np.ndarray:
+            s = np.sin(2 * np.pi * t / period + phase)
+            return p_on * np.where(square, s > 0, 0.5 + 0.5 * s)
+
+        runs.append((tuple(design), n, targets))
+    return runs

@@ -3,6 +3,9 @@ name: soft_fem
 mode: reduced
 mode_tol: 0.0032
 hyper_tol: 0.001
+# A named reduction instead of the two tolerances: accurate (139 leg modes; 0.6-2.1% node error, ~5x
+# faster than full order, shipped) or null (the thesis's recipe above: 4-10%, 70-130x faster).
+preset: null
 dt: 0.01
 rayleigh_mass: 0.1
 rayleigh_stiffness: 0.1

@@ -1,19 +1,17 @@
 """Sim-to-sim transfer: a soft co-optimization run's top designs and the expert baseline, replayed at
 full order.
 
-Run: [COOPT_SOFT_FEM_CACHE=DIR] python bench/soft_fem/transfer_eval.py COOPT_RUN_DIR EXPERT_RUN_DIR
-     [--workers 2] [--limit K] [--phases 90,110,130] [--seconds S] [--accurate VARIANT]
+Run: python bench/soft_fem/transfer_eval.py COOPT_RUN_DIR EXPERT_RUN_DIR [--workers 2] [--limit K]
+     [--phases 90,110,130] [--seconds S] [--no-accurate]
 
 Training and the design ranking use the cached reduction; this asks whether the ranking survives on
 the full-order model of the same mesh. The policy is open loop (its input is the design and its own
 last actions), so its 20 pressure commands do not depend on the simulator: they are computed once
 and replayed on both models. The expert gait is replayed at the reduced model's best phase and the
 ``--phases`` around it (a full-order phase sweep costs 19 full-order episodes). Top designs come from
-``COOPT_RUN_DIR/top_designs.json`` (``eval_top_designs.py``). ``--accurate`` adds a third model: the
-finer reduction ``VARIANT`` of ``diagnose_accuracy.GAIT_VARIANTS`` (default
-``leg_mode_3e-4_leg_ecsw_1e-4_400``, 139 leg modes / 614 elements, built in seconds from the cached
-default and gait snapshots in ``$COOPT_SOFT_FEM_CACHE``; ``diagnose_accuracy.py --stage
-gait_snapshots`` collects them); ``--accurate ''`` leaves it out.
+``COOPT_RUN_DIR/top_designs.json`` (``eval_top_designs.py``). A third model is the shipped
+``sim.preset=accurate`` reduction (139 leg modes; ``--no-accurate`` leaves it out). One design's
+replay is what ``coopt eval RUN sim.mode=full`` does for the run's final design.
 
 Writes ``COOPT_RUN_DIR/transfer.json`` (distances, traces, CPU seconds) and ``transfer.png`` (forward
 distance over time, reduced dashed and full solid, one colour per design).
@@ -26,7 +24,6 @@ import copy
 import json
 import multiprocessing as mp
 import os
-import sys
 import time
 from pathlib import Path
 
@@ -83,8 +80,7 @@ def main() -> None:
     ap.add_argument("--limit", type=int, default=None, help="only the first K top designs")
     ap.add_argument("--phases", default="90,110,130", help="expert phases (deg) replayed at full order")
     ap.add_argument("--seconds", type=float, default=None, help="episode length override (for a quick check)")
-    ap.add_argument("--accurate", default="leg_mode_3e-4_leg_ecsw_1e-4_400",
-                    help="diagnose_accuracy.GAIT_VARIANTS reduction as a third model ('' for none)")
+    ap.add_argument("--no-accurate", action="store_true", help="leave out the sim.preset=accurate reduction")
     args = ap.parse_args()
 
     from coopt_core.runner import Run, load_run_config
@@ -98,12 +94,12 @@ def main() -> None:
     full = copy.copy(reduced)
     full.mode = "full"
     sims = {"reduced": reduced, "full": full}
-    if args.accurate:
-        sys.path.insert(0, str(Path(__file__).resolve().parent))
-        import diagnose_accuracy
+    if not args.no_accurate:
+        from coopt_soft_fem.reduction.presets import get_preset
 
         accurate = copy.copy(reduced)
-        accurate._reductions = diagnose_accuracy.gait_variant_reductions(args.accurate)
+        accurate.preset, accurate._reductions = get_preset("accurate"), None
+        accurate.reductions()  # loaded before the workers fork
         sims["accurate"] = accurate
     top = json.loads((args.coopt_dir / "top_designs.json").read_text())
     rows = top["designs"][: args.limit]
@@ -134,7 +130,7 @@ def main() -> None:
     wall = time.time() - t0
 
     out: dict = {"designs": [], "expert": [], "wall_s": wall, "episode_seconds": task.params.get("episode_seconds"),
-                 "models": list(sims), "accurate_variant": args.accurate or None}
+                 "models": list(sims)}
     for row in rows:
         out["designs"].append({"design": row["design"]} | {m: results[f"{m} {list(row['design'])}"] for m in sims})
     for phase in phases:

@@ -52,8 +52,9 @@ class SoftFemSimulator(EpisodicSimulator):
     tasks: ClassVar[tuple[str, ...]] = ("crawl",)
 
     def __init__(self, mode: str = "reduced", mode_tol: float = 0.0032, hyper_tol: float = 0.001,
-                 preset: str | None = None, dt: float = 0.01, rayleigh_mass: float = 0.1, rayleigh_stiffness: float = 0.1,
-                 friction: float = 1.2, p_max: float = 90.0, rate: float = 150.0, control_period: float = 1.0,
+                 preset: str | None = None, dt: float = 0.01, rayleigh_mass: float = 0.1,
+                 rayleigh_stiffness: float = 0.1, friction: float = 1.2, p_max: float = 90.0, rate: float = 150.0,
+                 control_period: float = 1.0,
                  pressure_map: dict | None = None, tangent_every: int = 1, row_precision: str = "auto",
                  leg: dict | None = None, workers: int | None = 1) -> None:
         if mode not in MODES:

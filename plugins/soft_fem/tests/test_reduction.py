@@ -336,8 +336,9 @@ def test_implicit_slip_speed_solves_the_regularised_law():
 
 
 def test_arrow_solve_matches_dense_solve():
-    """The compiled block elimination (with pivoting LU) solves the assembled arrow system."""
-    from coopt_soft_fem.fem.reduced import _arrow_solve
+    """The compiled block elimination (with pivoting LU) and its batched-LAPACK twin solve the
+    assembled arrow system; a singular leg block comes out non-finite from both."""
+    from coopt_soft_fem.fem.reduced import _arrow_solve, _arrow_solve_lapack
 
     rng = np.random.default_rng(1)
     G, m, md, r = 3, 7, 5, 2
@@ -352,5 +353,10 @@ def test_arrow_solve_matches_dense_solve():
         sl = slice(md + g * m, md + (g + 1) * m)
         a[sl, sl], a[sl, :md], a[:md, sl] = lblk[g], cpl[g], cpl[g].T
     want = np.linalg.solve(a, np.concatenate([rd, rl.ravel()]))
-    xd, xl = _arrow_solve(dblk, lblk, rd, rl, np.ascontiguousarray(cpl.transpose(0, 2, 1)), u, vt)
-    assert np.abs(np.concatenate([xd, xl.ravel()]) - want).max() < 1e-10 * np.abs(want).max()
+    cpl_t = np.ascontiguousarray(cpl.transpose(0, 2, 1))
+    for solve in (_arrow_solve, _arrow_solve_lapack):
+        xd, xl = solve(dblk, lblk, rd, rl, cpl_t, u, vt)
+        assert np.abs(np.concatenate([xd, xl.ravel()]) - want).max() < 1e-10 * np.abs(want).max()
+        singular = lblk.copy()
+        singular[1, :, 0] = 0.0
+        assert not np.isfinite(np.concatenate(solve(dblk, singular, rd, rl, cpl_t, u, vt)[:1])).all()

@@ -16,8 +16,9 @@ of all parts are one padded stack (:class:`_Contact`) working on the compressed 
 touching the floor only. The system matrix is kept as per-part blocks; when every tie joins part 0
 (the disk) to another part it is arrow-shaped and solved by block elimination. Tangents of elastic
 and pressure forces are refreshed every ``params.tangent_every`` steps. The loop-heavy,
-call-overhead-bound pieces (edge frames, floor contact, friction terms, the arrow solve) are
-numba-compiled kernels. The precomputed element rows take ``66 m`` floats per sampled element
+call-overhead-bound pieces (edge frames, floor contact, friction terms, the arrow solve of small leg
+blocks) are numba-compiled kernels; leg blocks of :data:`LAPACK_ARROW_MODES` modes or more are solved
+by batched LAPACK. The precomputed element rows take ``66 m`` floats per sampled element
 (``m`` modes), in single precision for reduced bases by default (``SimParams.row_precision``):
 trivial for real reductions, large for :meth:`PartReduction.identity` of a big mesh.
 """
@@ -184,6 +185,27 @@ def _arrow_solve(dblk: np.ndarray, lblk: np.ndarray, rhs_d: np.ndarray, rhs_l: n
                 t += ys[g, i, c] * w[c, 0]
             xl[g, i] = ys[g, i, r] - t
     return xd[:, 0].copy(), xl
+
+
+# Leg modes from which batched LAPACK beats the compiled loops of _arrow_solve (measured, 6 legs, one
+# core: 36 modes 0.7x, 48 modes 1.07x, 96 modes 2.1x, 139 modes 2.6x)
+LAPACK_ARROW_MODES = 48
+
+
+def _arrow_solve_lapack(dblk: np.ndarray, lblk: np.ndarray, rhs_d: np.ndarray, rhs_l: np.ndarray,
+                        cpl_t: np.ndarray, cpl_u: np.ndarray, cpl_vt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_arrow_solve` by batched LAPACK solves (same arguments and results); a singular block
+    gives non-finite results, as there."""
+    r = cpl_u.shape[2]
+    try:
+        ys = np.linalg.solve(lblk, np.concatenate([cpl_u, rhs_l[:, :, None]], axis=2))  # L^-1 [U | r_l]
+        vuy = np.matmul(cpl_t, ys)  # B^T L^-1 [U | r_l]
+        schur = dblk - np.matmul(vuy[:, :, :r], cpl_vt).sum(axis=0)
+        xd = np.linalg.solve(schur, rhs_d - vuy[:, :, r].sum(axis=0))
+    except np.linalg.LinAlgError:
+        return np.full(dblk.shape[0], np.nan), np.full(rhs_l.shape, np.nan)
+    xl = ys[:, :, r] - np.matmul(ys[:, :, :r], np.matmul(cpl_vt, xd)[:, :, None])[:, :, 0]
+    return xd, xl
 
 
 @numba.njit(cache=True, error_model="numpy", fastmath=_FAST)
@@ -598,7 +620,8 @@ class ReducedModel(ModelBase):
     def _solve(self, blocks: list[np.ndarray], rhs: list[np.ndarray]) -> list[np.ndarray]:
         """Solve the step system given per-group diagonal blocks (with their tie terms) and right sides."""
         if self.arrow:
-            xd, xl = _arrow_solve(blocks[0][0], blocks[1], rhs[0][0], rhs[1], self.cpl_t, self.cpl_u, self.cpl_vt)
+            solve = _arrow_solve_lapack if self.groups[1].m >= LAPACK_ARROW_MODES else _arrow_solve
+            xd, xl = solve(blocks[0][0], blocks[1], rhs[0][0], rhs[1], self.cpl_t, self.cpl_u, self.cpl_vt)
             return [xd[None], xl]
         a = self.tie_rest.copy()
         bvec = np.zeros(self.size)

@@ -154,8 +154,38 @@ def test_unstable_step_is_flagged_not_nan(leg):
         if not ok:
             break
     assert not ok and model.unstable and "max_speed" in model.reason
+    assert "retried in steps down to 0.000625 s" in model.reason
     assert np.all(np.isfinite(model.x))
     assert model.step(np.array([0.0])) is False  # stays stopped
+
+
+def test_diverged_step_is_redone_as_two_exact_half_steps(leg):
+    """A step that fails its plausibility checks is replaced by two steps of half the length: the
+    same state as a model stepping at dt / 2 (here the full step is made to fail)."""
+    scene = lambda dt: Scene([Part(leg, regulator=0)], params=SimParams(dt=dt))  # noqa: E731
+    model, fine = FullModel(scene(0.01)), FullModel(scene(0.005))
+    trial = model._trial
+    model._trial = lambda p, h: (False, "forced") if h == 0.01 else trial(p, h)
+    for _ in range(3):
+        assert model.step(np.array([100.0]))
+        for _ in range(2):
+            assert fine.step(np.array([100.0]))
+    np.testing.assert_allclose(model.x, fine.x, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(model.v, fine.v, rtol=0, atol=1e-9)
+    assert model.time == pytest.approx(0.03)
+    model._trial = lambda p, h: (False, "forced")  # never plausible: flagged, state kept
+    x = model.x.copy()
+    assert not model.step(np.array([100.0])) and model.reason == "forced (retried in steps down to 0.000625 s)"
+    np.testing.assert_array_equal(model.x, x)
+
+
+def test_inverted_elements_are_counted(leg):
+    model = FullModel(Scene([Part(leg)]))
+    assert model._inverted(model.x) == 0
+    x = model.x.copy()
+    tet = model.tets[0]
+    x[tet[3]] = x[tet[:3]].mean(axis=0) - (x[tet[3]] - x[tet[:3]].mean(axis=0))  # through its opposite face
+    assert model._inverted(x) >= 1
 
 
 def test_pressure_bends_leg_toward_bottom(leg):

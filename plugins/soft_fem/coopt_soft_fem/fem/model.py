@@ -5,7 +5,12 @@ One linearised backward-Euler step per time step (as SOFA's EulerImplicit solver
     (M + h D + h^2 K) dv = h f(x, v) - h^2 K v,   v += dv,   x += h v
 
 with ``D = a M + b K_el + C_contact`` and ``K`` the tangent of elastic, pressure, contact and
-attachment forces. The sparse system is solved by SuperLU.
+attachment forces. The sparse system is solved by SuperLU. A step whose result is implausible (a
+node faster than ``max_speed``, a velocity jump over ``max_accel * h`` or an inverted element) is
+retried as two half steps, recursively up to ``max_halvings`` times, before the model is flagged
+unstable: near a buckling configuration of the pressurised legs the pressure tangent can make
+``M + h D + h^2 K`` nearly singular, and one linearised step then throws nodes tens of millimetres
+(a 4x smaller ``h^2 K`` is far from singular).
 """
 
 from __future__ import annotations
@@ -100,6 +105,7 @@ class FullModel(ModelBase):
             fixed.append(np.asarray(p.fixed, dtype=np.int64) + o)
         self.tets = np.vstack(tets)
         self.elems = element_data(self.rest[self.tets], np.concatenate(young), np.concatenate(poisson))
+        self._rest_sign = np.sign(self._signed_volumes(self.rest))
         self.faces = np.vstack(faces) if faces else np.zeros((0, 3), dtype=np.int64)
         self.face_reg = np.concatenate(face_reg) if face_reg else np.zeros(0, dtype=np.int64)
         self.contact_nodes = np.unique(np.concatenate(contact))
@@ -242,7 +248,40 @@ class FullModel(ModelBase):
 
     def _step(self, p: np.ndarray) -> tuple[bool, str]:
         prm = self.scene.params
-        h, a, b = prm.dt, prm.rayleigh_mass, prm.rayleigh_stiffness
+        ok, reason = self._advance(p, prm.dt, prm.max_halvings)
+        if not ok and prm.max_halvings:
+            reason += f" (retried in steps down to {prm.dt / 2 ** prm.max_halvings:g} s)"
+        return ok, reason
+
+    def _advance(self, p: np.ndarray, h: float, halvings: int) -> tuple[bool, str]:
+        """One step of length ``h``, or two of ``h / 2`` (recursively, ``halvings`` deep) if it diverges."""
+        try:
+            ok, reason = self._trial(p, h)
+        except (np.linalg.LinAlgError, RuntimeError, FloatingPointError) as exc:  # e.g. a singular matrix
+            ok, reason = False, f"solver failure: {exc}"
+        if ok or halvings == 0:
+            return ok, reason
+        x, v = self.x, self.v
+        for _ in range(2):
+            ok, reason = self._advance(p, h / 2, halvings - 1)
+            if not ok:
+                self.x, self.v = x, v  # back to the last good full step
+                return False, reason
+        return True, ""
+
+    def _signed_volumes(self, x: np.ndarray) -> np.ndarray:
+        """Six times the signed volume of every element at positions ``x``."""
+        e = x[self.tets]
+        return np.einsum("ei,ei->e", np.cross(e[:, 1] - e[:, 0], e[:, 2] - e[:, 0]), e[:, 3] - e[:, 0])
+
+    def _inverted(self, x: np.ndarray) -> int:
+        """Number of elements turned inside out (or flat) at positions ``x``."""
+        return int(np.count_nonzero(self._signed_volumes(x) * self._rest_sign <= 0))
+
+    def _trial(self, p: np.ndarray, h: float) -> tuple[bool, str]:
+        """A linearised backward-Euler step of length ``h``, committed only if it is plausible."""
+        prm = self.scene.params
+        a, b = prm.rayleigh_mass, prm.rayleigh_stiffness
         x, v = self.x, self.v
         f, (rot, p_face, cs) = self._forces(x, v, p, tangent=True)
         kel, kother = self._tangent(x, rot, p_face, cs)
@@ -291,5 +330,12 @@ class FullModel(ModelBase):
         speed = float(np.max(np.abs(v_new))) if nd else 0.0
         if speed > prm.max_speed:
             return False, f"node speed {speed:.3g} mm/s exceeds max_speed {prm.max_speed:g}"
+        jump = float(np.max(np.abs(dv))) if nd else 0.0
+        if jump > prm.max_accel * h:
+            return False, (f"a node's velocity jumped by {jump:.3g} mm/s in {h:g} s (max_accel "
+                           f"{prm.max_accel:g} mm/s^2)")
+        inverted = self._inverted(x_new)
+        if inverted:
+            return False, f"{inverted} element(s) inverted"
         self.x, self.v = x_new, v_new
         return True, ""

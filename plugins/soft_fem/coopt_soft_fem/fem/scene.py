@@ -26,6 +26,11 @@ class SimParams:
         contact: Floor contact parameters.
         attach_stiffness: Stiffness of the zero-length springs tying attached nodes (mN/mm).
         max_speed: A node faster than this (mm/s) marks the step unstable.
+        max_accel: Full-order models: a step that changes a node's velocity by more than
+            ``max_accel * dt`` (mm/s^2; default about 20 g, while the crawler's nodes see under 1 g
+            and a diverged linearised step 1e6 mm/s^2) has diverged.
+        max_halvings: Full-order models retry a diverged step (too fast, too sudden, or an inverted
+            element) as two half steps, recursively this many times, before flagging it.
         tangent_every: Reduced models refresh their tangent matrices every this many steps.
         row_precision: Reduced models: precision of the element rows and their products (the bulk
             of a step; the rest is double): ``"single"``, ``"double"``, or ``"auto"`` (single for
@@ -40,6 +45,8 @@ class SimParams:
     contact: ContactParams = field(default_factory=ContactParams)
     attach_stiffness: float = 2.0e4
     max_speed: float = 2.0e4
+    max_accel: float = 2.0e5
+    max_halvings: int = 4
     tangent_every: int = 1
     row_precision: str = "auto"
 

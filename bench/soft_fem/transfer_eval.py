@@ -2,7 +2,7 @@
 full order.
 
 Run: python bench/soft_fem/transfer_eval.py COOPT_RUN_DIR EXPERT_RUN_DIR [--workers 2] [--limit K]
-     [--phases 90,110,130] [--seconds S] [--no-accurate]
+     [--phases 90,110,130] [--seconds S] [--no-accurate] [--out transfer]
 
 Training and the design ranking use the cached reduction; this asks whether the ranking survives on
 the full-order model of the same mesh. The policy is open loop (its input is the design and its own
@@ -13,8 +13,8 @@ and replayed on both models. The expert gait is replayed at the reduced model's 
 ``sim.preset=accurate`` reduction (139 leg modes; ``--no-accurate`` leaves it out). One design's
 replay is what ``coopt eval RUN sim.mode=full`` does for the run's final design.
 
-Writes ``COOPT_RUN_DIR/transfer.json`` (distances, traces, CPU seconds) and ``transfer.png`` (forward
-distance over time, reduced dashed and full solid, one colour per design).
+Writes ``COOPT_RUN_DIR/<out>.json`` (distances, traces, CPU seconds) and ``<out>.png`` (forward
+distance over time, one colour per design and model style).
 """
 
 from __future__ import annotations
@@ -81,6 +81,7 @@ def main() -> None:
     ap.add_argument("--phases", default="90,110,130", help="expert phases (deg) replayed at full order")
     ap.add_argument("--seconds", type=float, default=None, help="episode length override (for a quick check)")
     ap.add_argument("--no-accurate", action="store_true", help="leave out the sim.preset=accurate reduction")
+    ap.add_argument("--out", default="transfer", help="output file stem in COOPT_RUN_DIR")
     args = ap.parse_args()
 
     from coopt_core.runner import Run, load_run_config
@@ -149,8 +150,8 @@ def main() -> None:
     for e in out["expert"]:
         label = f"expert {e['phase']:g} deg"
         print(f"{label:28s}" + "".join(f"{e[m]['distance']:12.2f}" for m in sims))
-    (args.coopt_dir / "transfer.json").write_text(json.dumps(out, indent=1))
-    plot(out, args.coopt_dir / "transfer.png")
+    (args.coopt_dir / f"{args.out}.json").write_text(json.dumps(out, indent=1))
+    plot(out, args.coopt_dir / f"{args.out}.png")
 
 
 def plot(out: dict, path: Path) -> None:

@@ -1,0 +1,33 @@
+#!/bin/bash
+# Time the 20-s 6-leg reduced episode every few minutes over a session, pausing other jobs meanwhile.
+#
+# Usage: bash bench/soft_fem/episode_sampler.sh [samples] [minutes_between] [pause_pattern] >> times.log
+#   pause_pattern  pgrep -f pattern of jobs to SIGSTOP while timing (default: "coopt run|transfer_eval")
+# Each sample: one warm-up episode, then three 20-s episodes under random pressures (the environment of
+# bench_reduction.py --stage episode), printed as "HH:MM CPU s1 s2 s3 load L". A shared VM's speed
+# drifts; one sample is a point, a session's samples are the distribution.
+HERE=$(cd "$(dirname "$0")" && pwd)
+N=${1:-10}
+GAP=${2:-12}
+PAT=${3:-"coopt run|transfer_eval"}
+export OMP_NUM_THREADS=1
+for i in $(seq 1 "$N"); do
+  pkill -STOP -f "$PAT"; sleep 2
+  python - "$HERE" <<'P'
+import datetime, os, sys, time
+import numpy as np
+sys.path.insert(0, sys.argv[1])
+from bench_reduction import episode_env, run_episode
+env, rng = episode_env(), np.random.default_rng(0)
+run_episode(env, rng)
+cpus = []
+for _ in range(3):
+    c0 = time.process_time()
+    run_episode(env, rng)
+    cpus.append(time.process_time() - c0)
+print(datetime.datetime.now(datetime.timezone.utc).strftime("%H:%M"), "CPU", " ".join(f"{c:.2f}" for c in cpus),
+      "load", f"{os.getloadavg()[0]:.2f}", flush=True)
+P
+  pkill -CONT -f "$PAT"
+  [ "$i" -lt "$N" ] && sleep $((GAP * 60))
+done

@@ -74,12 +74,15 @@ def test_env_semantics(tiny_cache):
     assert np.isfinite(total)
 
 
-def test_unstable_episode_is_flagged(tiny_cache):
-    sim = _sim().with_params(max_speed=1.0)
+@pytest.mark.parametrize("limit, reason", [({"max_speed": 1.0}, "exceeds max_speed"),
+                                           ({"max_accel": 100.0}, "velocity jumped")])
+def test_unstable_episode_is_flagged(tiny_cache, limit, reason):
+    sim = _sim().with_params(**limit)
     env = sim.make_env(_space(), BASELINE, _task())
     env.reset()
     obs, r, term, trunc, info = env.step(np.array([90.0, 90.0, 90.0]))
     assert term and info["unstable"] and r == 0.0 and np.all(np.isfinite(obs))
+    assert reason in info["reason"]
 
 
 def test_full_and_reduced_behind_same_interface(tiny_cache):

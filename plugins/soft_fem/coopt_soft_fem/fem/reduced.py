@@ -376,6 +376,7 @@ class _Group:
         phi_s = np.einsum("gij,njm->gnim", self.rot, phi[sn])  # world-rotated contact rows
         self.phi_s2 = np.ascontiguousarray(phi_s.reshape(self.G, -1, m))
         self.row_norm = float(np.linalg.norm(phi[sn], ord=2, axis=(1, 2)).max()) if len(sn) else 0.0
+        self.node_norm = float(np.linalg.norm(phi, ord=2, axis=(1, 2)).max())  # max_n |Phi_n|, any node
         self.phz = np.ascontiguousarray(phi_s[:, :, 2, :])
         self.phxy = np.ascontiguousarray(phi_s[:, :, :2, :])
         self.rest_sz = (np.einsum("gj,nj->gn", self.rot[:, 2, :], mesh.nodes[sn]) + self.trans[:, 2:3])
@@ -592,6 +593,7 @@ class ReducedModel(ModelBase):
         for grp in self.groups:
             self.f_ext0[grp.idx] += grp.grav_r
         self.row_norm = max(grp.row_norm for grp in self.groups)
+        self.node_norm = max(grp.node_norm for grp in self.groups)
         self.frames = _EdgeFrames(self.groups)
         self.contact = _Contact(self.groups)
         self._setup_arrow()
@@ -694,6 +696,14 @@ class ReducedModel(ModelBase):
         speed = 0.0 if self.row_norm * np.sqrt(qd2) <= prm.max_speed else self._max_node_speed(qd_new)
         if speed > prm.max_speed:
             return False, f"node speed {speed:.3g} mm/s exceeds max_speed {prm.max_speed:g}"
+        # a node's velocity jump, checked only when max_n |Phi_n| |dqd| cannot rule it out (as the full
+        # model does; normal steps stay under 210 mm/s, a diverged linearised step is at 1e4)
+        dqd = qd_new - self.qd
+        if self.node_norm * np.sqrt(float(dqd @ dqd)) > prm.max_accel * h:
+            jump = max(float(np.abs(np.einsum("nim,gm->gni", grp.phi, dqd[grp.idx])).max()) for grp in self.groups)
+            if jump > prm.max_accel * h:
+                return False, (f"a node's velocity jumped by {jump:.3g} mm/s in {h:g} s (max_accel "
+                               f"{prm.max_accel:g} mm/s^2)")
         self.q, self.qd = q_new, qd_new
         return True, ""
 

@@ -26,9 +26,9 @@ class SimParams:
         contact: Floor contact parameters.
         attach_stiffness: Stiffness of the zero-length springs tying attached nodes (mN/mm).
         max_speed: A node faster than this (mm/s) marks the step unstable.
-        max_accel: Full-order models: a step that changes a node's velocity by more than
-            ``max_accel * dt`` (mm/s^2; default about 20 g, while the crawler's nodes see under 1 g
-            and a diverged linearised step 1e6 mm/s^2) has diverged.
+        max_accel: A step that changes a node's velocity by more than ``max_accel * dt`` (mm/s^2;
+            default about 20 g: the crawler's steps stay under 210 mm/s of change per 10 ms, a
+            diverged linearised step reaches 1e4) has diverged.
         max_halvings: Full-order models retry a diverged step (too fast, too sudden, or an inverted
             element) as two half steps, recursively this many times, before flagging it.
         tangent_every: Reduced models refresh their tangent matrices every this many steps.

@@ -259,6 +259,28 @@ def test_shipped_accurate_preset_loads():
     assert len(dsk.elements) == crawler_meshes(M.LegGeometry())[1].num_tets
 
 
+def test_shipped_reductions_track_full_order():
+    """Both shipped reductions against the full model on 0.6 s of two legs on the floor (settling, then
+    one leg inflating, then the other): the accurate preset within 4% (measured 1.6%), several times
+    closer than the default (22% here: its error is largest while the robot settles). Stale shipped
+    files, or physics changed under them, fail this."""
+    hi = 343.5
+
+    def targets(t):
+        return np.array([hi, 0.0, 0.0]) if t < 0.3 else np.array([0.0, hi, 0.0])
+
+    geom, design = M.LegGeometry(), (1, 0, 2, 0, 0, 0, 0, 0)
+    full = animate(design, 3, targets, 0.6, geom, rate=588.75, every=5)
+    motion = np.sqrt(np.mean(np.sum((full["positions"] - full["positions"][:1]) ** 2, axis=2)))
+    errors = {}
+    for name in ("default", "accurate"):
+        leg, dsk = B.load_reductions(geom, preset=None if name == "default" else get_preset(name))
+        red = animate(design, 3, targets, 0.6, geom, rate=588.75, every=5, model_cls=ReducedModel,
+                      leg_reduction=leg, disk_reduction=dsk)
+        errors[name] = np.sqrt(np.mean(np.sum((full["positions"] - red["positions"]) ** 2, axis=2))) / motion
+    assert errors["accurate"] < 0.04 and errors["accurate"] < errors["default"] / 4, errors
+
+
 def test_random_gait_runs_avoid_the_test_layouts():
     runs = random_gait_runs(10, 300.0)
     designs = [d for d, _, _ in runs]

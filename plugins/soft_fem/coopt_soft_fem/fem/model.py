@@ -25,6 +25,8 @@ from coopt_soft_fem.fem.pressure import pressure_forces, pressure_jacobian_block
 from coopt_soft_fem.fem.scene import Scene
 from coopt_soft_fem.threads import one_blas_thread
 
+SOLVER_ERRORS = (np.linalg.LinAlgError, RuntimeError, FloatingPointError)  # a failed step, not a bug
+
 
 class ModelBase:
     """What full and reduced models share: time, pressures, stability flag, accessors."""
@@ -48,7 +50,7 @@ class ModelBase:
         try:
             with np.errstate(all="ignore"):
                 ok, reason = self._step(p)
-        except (np.linalg.LinAlgError, RuntimeError, FloatingPointError) as exc:
+        except SOLVER_ERRORS as exc:
             ok, reason = False, f"solver failure: {exc}"
         if not ok:
             self.unstable, self.reason = True, reason
@@ -257,7 +259,7 @@ class FullModel(ModelBase):
         """One step of length ``h``, or two of ``h / 2`` (recursively, ``halvings`` deep) if it diverges."""
         try:
             ok, reason = self._trial(p, h)
-        except (np.linalg.LinAlgError, RuntimeError, FloatingPointError) as exc:  # e.g. a singular matrix
+        except SOLVER_ERRORS as exc:  # e.g. a singular matrix: halving may still get through
             ok, reason = False, f"solver failure: {exc}"
         if ok or halvings == 0:
             return ok, reason

@@ -252,6 +252,14 @@ def test_presets_build_and_load_by_name(tmp_path, monkeypatch, tiny_snapshots):
         get_preset("acurate")
 
 
+def test_build_command_rejects_an_unknown_preset(capsys):
+    from coopt_soft_fem.build_reductions import main
+
+    assert main(["--preset", "acurate"]) == 2
+    err = capsys.readouterr().err
+    assert "--preset 'acurate' is not a reduction preset. Did you mean 'accurate'?" in err and "Traceback" not in err
+
+
 def test_shipped_accurate_preset_loads():
     """The reduction of docs/soft_fem_results.md's session 9 (139 leg modes, 614 elements) ships."""
     leg, dsk = B.load_reductions(M.LegGeometry(), preset=get_preset("accurate"))

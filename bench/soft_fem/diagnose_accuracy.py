@@ -167,16 +167,10 @@ def gait_snapshots() -> dict:
     return snaps
 
 
-def reduce_one(mesh, snapshots: np.ndarray, mode_tol: float, hyper_tol: float, max_snapshots: int) -> PartReduction:
-    """:func:`~coopt_soft_fem.reduction.build.reduce_part` with ECSW trained on ``max_snapshots`` states
-    (0: every element at weight 1)."""
-    return B.reduce_part(mesh, snapshots, mode_tol, hyper_tol, max_snapshots)
-
-
 def reduce(snaps: dict, mode_tol: float, hyper_tol: float, max_snapshots: int):
     leg, dsk = crawler_meshes(LegGeometry())
-    return (reduce_one(leg, snaps["leg"], mode_tol, hyper_tol, max_snapshots),
-            reduce_one(dsk, snaps["disk"], mode_tol, hyper_tol, max_snapshots))
+    return (B.reduce_part(leg, snaps["leg"], mode_tol, hyper_tol, max_snapshots),
+            B.reduce_part(dsk, snaps["disk"], mode_tol, hyper_tol, max_snapshots))
 
 
 def rigid_residual(xf: np.ndarray, xr: np.ndarray) -> np.ndarray:
@@ -366,7 +360,7 @@ def gait_variant_reductions(name: str) -> tuple[PartReduction, PartReduction]:
     lm, dm = crawler_meshes(LegGeometry())
     parts = []
     for mesh, part, (mode_tol, hyper_tol, states) in zip((lm, dm), ("leg", "disk"), GAIT_VARIANTS[name]):
-        parts.append(reduce_one(mesh, snaps[part], mode_tol, hyper_tol, states))
+        parts.append(B.reduce_part(mesh, snaps[part], mode_tol, hyper_tol, states))
     return parts[0], parts[1]
 
 

@@ -100,11 +100,7 @@ def plot(out: dict, path: Path) -> None:
     ax.set_xlabel(f"floor friction coefficient mu (trained at {out['trained_mu']:g})")
     ax.set_ylabel("distance in 20 s (cm)")
     ax.set_title("Learned designs and the expert gait under other friction (commands not retrained)", fontsize=8)
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    te.finish_figure(fig, ax, path, loc="upper left", bbox_to_anchor=(1.01, 1.0))
 
 
 if __name__ == "__main__":

@@ -179,7 +179,14 @@ def plot(out: dict, path: Path) -> None:
     ax.set_title("Learned designs and the expert gait: shipped reduction (dashed), "
                  + ("accurate reduction (dotted), " if "accurate" in out["models"] else "") + "full order (solid)",
                  fontsize=8)
-    ax.legend(fontsize=7, loc="upper left")
+    finish_figure(fig, ax, path, loc="upper left")
+
+
+def finish_figure(fig, ax, path: Path, **legend) -> None:
+    """Legend (``legend`` keywords), grid, tight layout; save to ``path`` and close."""
+    import matplotlib.pyplot as plt
+
+    ax.legend(fontsize=7, **legend)
     ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=130)

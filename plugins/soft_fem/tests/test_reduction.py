@@ -365,6 +365,27 @@ def test_implicit_slip_speed_solves_the_regularised_law():
     assert np.all(np.abs(resid) <= 1e-11 * (free + eps))
 
 
+def test_friction_terms_match_their_definition():
+    """The compiled friction terms and their BLAS twin give ``C = sum_n c_n (x_n x_n^T + y_n y_n^T)``
+    and ``C qd``, padding rows (``c = 0``) contributing nothing."""
+    from coopt_soft_fem.fem.reduced import _friction_terms, _friction_terms_blas
+
+    rng = np.random.default_rng(3)
+    P, k, m = 3, 5, 6
+    rxy, qd = rng.normal(size=(P, 2 * k, m)), rng.normal(size=(P, m))
+    c = rng.uniform(0.1, 2.0, size=(P, k))
+    c[1, 3:] = 0.0  # padding
+    want = np.zeros((P, m, m))
+    for p in range(P):
+        for n in range(k):
+            x, y = rxy[p, 2 * n], rxy[p, 2 * n + 1]
+            want[p] += c[p, n] * (np.outer(x, x) + np.outer(y, y))
+    for terms in (_friction_terms, _friction_terms_blas):
+        ct, ctq = terms(rxy, c, qd)
+        assert np.abs(ct - want).max() < 1e-12 * np.abs(want).max()
+        assert np.abs(ctq - np.einsum("pab,pb->pa", want, qd)).max() < 1e-12 * np.abs(want).max()
+
+
 def test_arrow_solve_matches_dense_solve():
     """The compiled block elimination (with pivoting LU) and its batched-LAPACK twin solve the
     assembled arrow system; a singular leg block comes out non-finite from both."""

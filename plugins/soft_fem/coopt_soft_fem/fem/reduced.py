@@ -17,10 +17,11 @@ touching the floor only. The system matrix is kept as per-part blocks; when ever
 (the disk) to another part it is arrow-shaped and solved by block elimination. Tangents of elastic
 and pressure forces are refreshed every ``params.tangent_every`` steps. The loop-heavy,
 call-overhead-bound pieces (edge frames, floor contact, friction terms, the arrow solve of small leg
-blocks) are numba-compiled kernels; leg blocks of :data:`LAPACK_ARROW_MODES` modes or more are solved
-by batched LAPACK. The precomputed element rows take ``66 m`` floats per sampled element
-(``m`` modes), in single precision for reduced bases by default (``SimParams.row_precision``):
-trivial for real reductions, large for :meth:`PartReduction.identity` of a big mesh.
+blocks) are numba-compiled kernels; from :data:`LARGE_BLOCK_MODES` modes on, the leg blocks are
+solved by batched LAPACK and the friction terms are one BLAS product. The precomputed element rows
+take ``66 m`` floats per sampled element (``m`` modes), in single precision for reduced bases by
+default (``SimParams.row_precision``; the pressure tensor too): trivial for real reductions, large
+for :meth:`PartReduction.identity` of a big mesh.
 """
 
 from __future__ import annotations
@@ -187,9 +188,10 @@ def _arrow_solve(dblk: np.ndarray, lblk: np.ndarray, rhs_d: np.ndarray, rhs_l: n
     return xd[:, 0].copy(), xl
 
 
-# Leg modes from which batched LAPACK beats the compiled loops of _arrow_solve (measured, 6 legs, one
-# core: 36 modes 0.7x, 48 modes 1.07x, 96 modes 2.1x, 139 modes 2.6x)
-LAPACK_ARROW_MODES = 48
+# Modes from which batched LAPACK / BLAS beat the compiled loops (measured, 6 legs, one core): of
+# _arrow_solve 36 modes 0.7x, 48 modes 1.07x, 96 modes 2.1x, 139 modes 2.6x; of _friction_terms
+# 36 modes 0.75x, 139 modes 2.0x
+LARGE_BLOCK_MODES = 48
 
 
 def _arrow_solve_lapack(dblk: np.ndarray, lblk: np.ndarray, rhs_d: np.ndarray, rhs_l: np.ndarray,
@@ -311,6 +313,14 @@ def _friction_terms(rxy: np.ndarray, c: np.ndarray, qd: np.ndarray) -> tuple[np.
     return ct, ctq
 
 
+def _friction_terms_blas(rxy: np.ndarray, c: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_friction_terms` as one batched BLAS product of the rows scaled by ``sqrt(c)`` (same
+    arguments and results; the coefficients are never negative)."""
+    w = rxy * np.sqrt(np.repeat(c, 2, axis=1))[:, :, None]
+    ct = np.matmul(w.transpose(0, 2, 1), w)
+    return ct, np.matmul(ct, qd[:, :, None])[:, :, 0]
+
+
 class _EdgeFrames:
     """Current edge frames of the sampled elements of several groups, computed in one pass.
 
@@ -370,7 +380,9 @@ class _Group:
         remap[cn] = np.arange(cn.size)
         self.has_pressure = len(faces) > 0
         if self.has_pressure:  # (m, m^2) tensors: skipped for parts without chambers (the disk)
-            self.fp0, self.kp0, self.kp1 = _pressure_terms(red, remap[faces], phi[cn], mesh.nodes[cn])
+            self.fp0, self.kp0, kp1 = _pressure_terms(red, remap[faces], phi[cn], mesh.nodes[cn])
+            # in the rows' precision: streaming this m^3 tensor is the memory-bound part of the force
+            self.kp1 = kp1.astype(self.dtype)
         sn = mesh.node_sets.get("contact", np.zeros(0, dtype=np.int64))
         self.n_contact = len(sn)
         phi_s = np.einsum("gij,njm->gnim", self.rot, phi[sn])  # world-rotated contact rows
@@ -468,7 +480,7 @@ class _Group:
             self.kel = np.matmul(qc[:, :, :m].transpose(0, 2, 1), qc[:, :, :m]).astype(float)  # Q^T Q
         kp = None
         if self.has_pressure:
-            know = self.kp0[None] + (q @ self.kp1).reshape(G, m, m)
+            know = self.kp0[None] + (q.astype(self.dtype) @ self.kp1).reshape(G, m, m)
             fp = self.fp0[None] - 0.5 * np.matmul(self.kp0[None] + know, q[:, :, None])[:, :, 0]
             f += fp * p_part[:, None]
             if refresh or self.kpu is None:
@@ -622,7 +634,7 @@ class ReducedModel(ModelBase):
     def _solve(self, blocks: list[np.ndarray], rhs: list[np.ndarray]) -> list[np.ndarray]:
         """Solve the step system given per-group diagonal blocks (with their tie terms) and right sides."""
         if self.arrow:
-            solve = _arrow_solve_lapack if self.groups[1].m >= LAPACK_ARROW_MODES else _arrow_solve
+            solve = _arrow_solve_lapack if self.groups[1].m >= LARGE_BLOCK_MODES else _arrow_solve
             xd, xl = solve(blocks[0][0], blocks[1], rhs[0][0], rhs[1], self.cpl_t, self.cpl_u, self.cpl_vt)
             return [xd[None], xl]
         a = self.tie_rest.copy()
@@ -725,13 +737,14 @@ class ReducedModel(ModelBase):
         h, ctp = self.scene.params.dt, self.scene.params.contact
         rxy, fn, v0 = fric
         qd = np.ascontiguousarray(self.contact.qq[:, :, 1])
+        terms = _friction_terms_blas if self.contact.m >= LARGE_BLOCK_MODES else _friction_terms
 
         def slip(dq: list[np.ndarray]) -> np.ndarray:
             u = v0 + np.matmul(rxy, self.contact.stack(dq)[:, :, None]).reshape(v0.shape)
             return np.sqrt(np.einsum("pki,pki->pk", u, u)).ravel()
 
         def solve(coef: np.ndarray) -> list[np.ndarray]:
-            ct, ctq = _friction_terms(rxy, (h * coef).reshape(fn.shape), qd)
+            ct, ctq = terms(rxy, (h * coef).reshape(fn.shape), qd)
             blk, rr = list(blocks), list(rhs)
             for gi, (rows, m) in self.contact.spans.items():
                 blk[gi] = blk[gi] + ct[rows, :m, :m]

@@ -1,18 +1,24 @@
-"""Episode-level A/B of two versions of the reduced step, interleaved in one process.
+"""A/B of two versions of the reduced step, interleaved in one process.
 
 Usage:
     git show REV:plugins/soft_fem/coopt_soft_fem/fem/reduced.py > /tmp/reduced_old.py
     python bench/soft_fem/ab_reduced_step.py /tmp/reduced_old.py [EPISODES]
+    python bench/soft_fem/ab_reduced_step.py /tmp/reduced_old.py --animations [--preset accurate] [--rounds 2]
 
-The 6-leg episode of ``bench_reduction.py --stage episode`` (design 1, 2, 3, 0, 1, 2, 3, 0, random
-pressure commands, full ``CrawlerEnv``) is stepped by the installed ``ReducedModel`` ("new") and by
-the one in the given file ("old") on the same scene, alternating episode by episode (the same seed
-for both in each pair), so that a machine whose speed drifts affects both alike. Prints the CPU
-seconds of each episode and the paired ratios.
+Episodes (default): the 6-leg episode of ``bench_reduction.py --stage episode`` (design 1, 2, 3, 0, 1,
+2, 3, 0, random pressure commands, full ``CrawlerEnv``) is stepped by the installed ``ReducedModel``
+("new") and by the one in the given file ("old") on the same scene, alternating episode by episode
+(the same seed for both in each pair), so that a machine whose speed drifts affects both alike.
+Prints the CPU seconds of each episode and the paired ratios.
+
+``--animations``: the four 6-s test animations on a reduction (``--preset``, default the thesis's
+recipe), old and new alternating round by round; prints each round's CPU seconds and node errors
+against the cached full-order runs (``bench_reduction.py --stage full``).
 """
 
 from __future__ import annotations
 
+import argparse
 import importlib.util
 import os
 import sys
@@ -24,30 +30,65 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_reduction import episode_env, run_episode  # noqa: E402
+import bench_reduction as br  # noqa: E402
+from coopt_soft_fem.fem.mesh import LegGeometry  # noqa: E402
+from coopt_soft_fem.fem.reduced import ReducedModel  # noqa: E402
+from coopt_soft_fem.fem.scene import SimParams  # noqa: E402
+from coopt_soft_fem.reduction.build import load_reductions  # noqa: E402
+from coopt_soft_fem.reduction.presets import get_preset  # noqa: E402
+from coopt_soft_fem.reduction.snapshots import animate  # noqa: E402
 
 
-def main() -> None:
-    spec = importlib.util.spec_from_file_location("reduced_old", sys.argv[1])
-    old = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(old)
-    episodes = int(sys.argv[2]) if len(sys.argv) > 2 else 5
-    env = episode_env()
+def episodes(old, count: int) -> None:
+    env = br.episode_env()
     models = {"new": env.model, "old": old.ReducedModel(env.model.scene)}
     for model in models.values():  # compile and warm up
         env.model = model
-        run_episode(env, np.random.default_rng(0))
+        br.run_episode(env, np.random.default_rng(0))
     cpu: dict[str, list[float]] = {"new": [], "old": []}
-    for rep in range(episodes):
+    for rep in range(count):
         for name in ("new", "old") if rep % 2 else ("old", "new"):
             env.model = models[name]
             c0 = time.process_time()
-            run_episode(env, np.random.default_rng(rep))
+            br.run_episode(env, np.random.default_rng(rep))
             cpu[name].append(time.process_time() - c0)
     for name, times in cpu.items():
         print(f"{name}: {np.round(times, 2)} s CPU, median {np.median(times):.2f}")
     print(f"paired ratios old/new: {np.round(np.array(cpu['old']) / np.array(cpu['new']), 2)}; "
           f"load {os.getloadavg()[0]:.2f}")
+
+
+def animations(old, preset: str | None, rounds: int) -> None:
+    leg, dsk = load_reductions(LegGeometry(), preset=get_preset(preset)) if preset else load_reductions(LegGeometry())
+    full = br.run_full(6.0)
+    for rnd in range(rounds):
+        for name, cls in (("old", old.ReducedModel), ("new", ReducedModel))[:: 1 if rnd % 2 == 0 else -1]:
+            errors, cpu = [], 0.0
+            for anim, (design, nreg, targets) in br.animations(6.0).items():
+                c0 = time.process_time()
+                res = animate(design, nreg, targets, 6.0, LegGeometry(), SimParams(), rate=br.RATE, every=5,
+                              model_cls=cls, leg_reduction=leg, disk_reduction=dsk)
+                cpu += time.process_time() - c0
+                errors.append(br.metrics(full[anim], res)["rel_rms"] * 100)
+            print(f"round {rnd} {name}: {cpu:.1f} s CPU, node errors "
+                  + " / ".join(f"{e:.4f}" for e in errors) + f"%; load {os.getloadavg()[0]:.2f}", flush=True)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("old_reduced_py")
+    ap.add_argument("episodes", nargs="?", type=int, default=5)
+    ap.add_argument("--animations", action="store_true", help="time the four test animations instead")
+    ap.add_argument("--preset", default=None, help="--animations: reduction preset (default: the thesis's recipe)")
+    ap.add_argument("--rounds", type=int, default=2, help="--animations: old/new rounds")
+    args = ap.parse_args()
+    spec = importlib.util.spec_from_file_location("reduced_old", args.old_reduced_py)
+    old = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(old)
+    if args.animations:
+        animations(old, args.preset, args.rounds)
+    else:
+        episodes(old, args.episodes)
 
 
 if __name__ == "__main__":

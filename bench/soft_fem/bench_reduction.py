@@ -31,6 +31,7 @@ from coopt_soft_fem.fem.mesh import LegGeometry  # noqa: E402
 from coopt_soft_fem.fem.reduced import ReducedModel  # noqa: E402
 from coopt_soft_fem.fem.scene import SimParams  # noqa: E402
 from coopt_soft_fem.reduction.build import cache_dir, load_reductions  # noqa: E402
+from coopt_soft_fem.reduction.presets import get_preset  # noqa: E402
 from coopt_soft_fem.reduction.snapshots import TEST_ANIMATION_DESIGNS, animate, gray_code  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "results"
@@ -194,16 +195,18 @@ def _step_cpu(model, nreg: int, targets, seconds: float, reps: int = 1) -> float
     return total / reps
 
 
-def speed_ratio(seconds: float = 6.0) -> dict:
+def speed_ratio(seconds: float = 6.0, preset: str | None = None) -> dict:
     """CPU seconds, full vs reduced, on the first ``seconds`` of each test animation.
 
     Both run in this process one after the other (same load), timed with ``time.process_time``
-    around the time steps only (model construction excluded; the reduced one is repeated 5 times).
+    around the time steps only (model construction excluded; the reduced one is repeated 5 times,
+    twice for a ``preset`` such as ``"accurate"``; ``None`` is the default reduction).
     """
     from coopt_soft_fem.fem.model import FullModel
     from coopt_soft_fem.fem.robot import crawler_scene
 
-    leg, dsk = load_reductions(LegGeometry(), 0.0032, 0.001)
+    leg, dsk = (load_reductions(LegGeometry(), preset=get_preset(preset)) if preset
+                else load_reductions(LegGeometry(), 0.0032, 0.001))
     out = {}
     for name, (design, nreg, targets) in animations(6.0).items():
         scene = crawler_scene(design, LegGeometry(), SimParams())
@@ -211,7 +214,7 @@ def speed_ratio(seconds: float = 6.0) -> dict:
         full = _step_cpu(FullModel(scene), nreg, targets, seconds)
         scene = crawler_scene(design, LegGeometry(), SimParams(), leg, dsk)
         scene.n_regulators = nreg
-        red = _step_cpu(ReducedModel(scene), nreg, targets, seconds, reps=5)
+        red = _step_cpu(ReducedModel(scene), nreg, targets, seconds, reps=2 if preset else 5)
         out[name] = {"full_cpu_s": full, "reduced_cpu_s": red, "speedup": full / red, "seconds": seconds,
                      "load": os.getloadavg()[0]}
         print(f"{name}: full {full:.2f} s CPU, reduced {red:.3f} s CPU for {seconds:g} s -> {full / red:.0f}x "
@@ -223,6 +226,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=6.0)
     ap.add_argument("--stage", default="all")
+    ap.add_argument("--preset", default=None, help="reduction preset for --stage speed (default: the thesis's recipe)")
     args = ap.parse_args()
     OUT.mkdir(parents=True, exist_ok=True)
     # the 6-s runs are the reference report; other durations get their own file
@@ -237,7 +241,7 @@ def main() -> None:
         report["episode_profile"] = profile_episode()
         report_path.write_text(json.dumps(report, indent=2))
     if args.stage in ("all", "speed"):
-        report["speed_cpu"] = speed_ratio(args.seconds)
+        report["speed_cpu" + (f"_{args.preset}" if args.preset else "")] = speed_ratio(args.seconds, args.preset)
         report_path.write_text(json.dumps(report, indent=2))
     if args.stage in ("all", "full", "grid"):
         full = run_full(args.seconds)

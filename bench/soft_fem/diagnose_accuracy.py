@@ -3,7 +3,7 @@
 Usage:
     python bench/soft_fem/diagnose_accuracy.py [--stage projection|galerkin|ecsw|snapshots|drift|
         interfaces|ties|nodes_ties|root_ties|gait_snapshots|gaits|gaits_20s|distances_20s|
-        sensitivity_<name>|plot|all]
+        sensitivity_<name>|flexibility|plot|all]
         [--only VARIANT,...] [--out JSON]
 
 Needs the cached full-order animations of ``bench_reduction.py --stage full`` (6 s each); the
@@ -45,6 +45,8 @@ Richer snapshots (session 9; the slow half ``gait_snapshots``, about 19 CPU-minu
 - ``gaits_20s``: the same on the 20-s animations (with the crawl distances);
 - ``distances_20s``: the 20-s errors and crawl distances of the shipped reduction and of the finer
   leg basis from the default and from the richer snapshots;
+- ``flexibility``: the shipped reduction with the flexibility its basis misses put in series with
+  the ties and/or the floor contact (:class:`FlexCorrected`, a correction without extra modes);
 - ``plot``: ``accuracy_vs_speed.png``, the worst and mean error of every reduction above against
   its speed-up over full order;
 - ``sensitivity_<name>``: the full model against itself with a parameter a hair away
@@ -453,6 +455,125 @@ def plot_tradeoff(report: dict, path: Path) -> None:
     fig.savefig(path, dpi=130)
 
 
+def residual_flexibility(mesh, red: PartReduction, shift: float) -> np.ndarray:
+    """Flexibility ``(n, 3, n, 3)`` the basis misses: ``A^-1 - Phi (Phi^T A Phi)^-1 Phi^T``, ``A = K + s M``.
+
+    The six rigid modes join the basis first (rigid motion is not local compliance).
+    """
+    n = mesh.num_nodes
+    a = E.reduced_rest_stiffness(mesh, PartReduction.identity(mesh).basis)
+    a += shift * np.diag(np.repeat(mesh.lumped_masses(), 3))
+    x = mesh.nodes - mesh.nodes.mean(axis=0)
+    rigid = np.zeros((n, 3, 6))
+    rigid[:, [0, 1, 2], [0, 1, 2]] = 1.0
+    for c, (i, j) in enumerate([(1, 2), (2, 0), (0, 1)]):
+        rigid[:, i, 3 + c], rigid[:, j, 3 + c] = -x[:, j], x[:, i]
+    phi = orthonormal_basis([red.basis, rigid]).reshape(3 * n, -1)
+    g = np.linalg.inv(a) - phi @ np.linalg.solve(phi.T @ a @ phi, phi.T)
+    return (0.5 * (g + g.T)).reshape(n, 3, n, 3)
+
+
+class FlexCorrected(ReducedModel):
+    """The reduced model with the missing flexibility ``scale * G`` put in series with the ties
+    (per leg, ``W = (I / k + G_ties)^-1`` instead of ``k``) and/or the floor contact (the normal
+    forces of a part's touching nodes ``(I + k G_zz)^-1`` times the uncorrected ones, nodes pulled
+    off the floor dropped), ``G`` from :func:`residual_flexibility` with the step's shift
+    ``(1 + h a) / (h^2 + h b)``. A DOF-free static correction, as in residual-flexibility
+    substructuring."""
+
+    ties_on, contact_on, scale = True, True, 1.0
+
+    def __init__(self, scene) -> None:
+        super().__init__(scene)
+        prm = scene.params
+        shift = (1 + prm.dt * prm.rayleigh_mass) / (prm.dt ** 2 + prm.dt * prm.rayleigh_stiffness)
+        self.flex = [self.scale * residual_flexibility(p.mesh, p.reduction, shift) for p in scene.parts]
+        if self.ties_on:
+            self._flexible_ties()
+        if self.contact_on:  # world z-z flexibility among each contact stack row's contact nodes
+            self.gzz = []
+            for gi in self.contact.spans:
+                for g, part in enumerate(self.members[gi]):
+                    sn, rz = self.scene.parts[part].mesh.node_sets["contact"], self.groups[gi].rot[g][2]
+                    gp = self.flex[part][np.ix_(sn, range(3), sn, range(3))]
+                    self.gzz.append(np.einsum("i,aibj,j->ab", rz, gp, rz))
+            self.contact.normal = self._flexible_contact
+
+    def _flexible_ties(self) -> None:
+        ties, k = self.scene.ties(), self.scene.params.attach_stiffness
+        j, d0 = self.tie_rows()
+        k_att, f_att0 = np.zeros((self.size, self.size)), np.zeros(self.size)
+        by_leg: dict[int, list[int]] = {}
+        for r, t in enumerate(ties):
+            by_leg.setdefault(t.part_a if t.part_a else t.part_b, []).append(r)
+        for rows in by_leg.values():
+            gt = np.zeros((3 * len(rows), 3 * len(rows)))
+            ends = [[(t.part_a, t.node_a, 1.0)] + [(t.part_b, b, -w) for b, w in zip(t.nodes_b, t.weights_b)]
+                    for t in (ties[r] for r in rows)]
+            for i, ei in enumerate(ends):
+                for jj, ej in enumerate(ends):
+                    for pa, na, wa in ei:
+                        for pb, nb, wb in ej:
+                            if pa == pb:
+                                rot = np.asarray(self.scene.parts[pa].rotation)
+                                blk = rot @ self.flex[pa][na, :, nb] @ rot.T
+                                gt[3 * i:3 * i + 3, 3 * jj:3 * jj + 3] += wa * wb * blk
+            w = np.linalg.inv(np.eye(len(gt)) / k + gt)
+            sel = np.concatenate([np.arange(3 * r, 3 * r + 3) for r in rows])
+            k_att += j[sel].T @ (0.5 * (w + w.T)) @ j[sel]
+            f_att0 -= j[sel].T @ (0.5 * (w + w.T)) @ d0[sel]
+        self.set_tie_stiffness(k_att, f_att0)
+
+    def _flexible_contact(self, q: np.ndarray, qd: np.ndarray, ctp, h: float):
+        c = self.contact
+        if not c.P:
+            return None
+        c.qq[:, :, 0], c.qq[:, :, 1] = q[c.index], qd[c.index]
+        z = c.rest_z + np.einsum("pnm,pm->pn", c.phz, c.qq[:, :, 0])
+        vz = np.einsum("pnm,pm->pn", c.phz, c.qq[:, :, 1])
+        kmax = int((z < ctp.floor_z).sum(axis=1).max())
+        if kmax == 0:
+            return None
+        k, damp = ctp.stiffness, ctp.damping
+        rxy, fn, v0 = np.zeros((c.P, 2 * kmax, c.m)), np.zeros((c.P, kmax)), np.zeros((c.P, kmax, 2))
+        force, kmat = np.zeros((c.P, c.m)), np.zeros((c.P, c.m, c.m))
+        for p, gzz in enumerate(self.gzz):
+            act = np.flatnonzero(z[p] < ctp.floor_z)
+            while len(act):
+                soft = np.linalg.inv(np.eye(len(act)) + k * gzz[np.ix_(act, act)])
+                fpen = soft @ (k * (ctp.floor_z - z[p, act]))
+                if (fpen >= 0).all():
+                    break
+                act = act[fpen >= 0]
+            if not len(act):
+                continue
+            ph, na = c.phz[p, act], len(act)
+            force[p] = ph.T @ (soft @ (k * (ctp.floor_z - z[p, act]) - damp * vz[p, act]))
+            kmat[p] = ph.T @ soft @ ph * (k * h * h + damp * h)
+            fn[p, :na] = fpen
+            rxy[p, 0:2 * na:2], rxy[p, 1:2 * na:2] = c.phxy[p, act, 0], c.phxy[p, act, 1]
+            v0[p, :na] = np.einsum("kdm,m->kd", c.phxy[p, act], c.qq[p, :, 1])
+        return force, kmat, (rxy, fn, v0)
+
+
+def flexibility_study(full: dict) -> dict[str, dict]:
+    """The shipped reduction with the residual-flexibility correction of ties, contact or both."""
+    leg, dsk = B.load_reductions(LegGeometry(), 0.0032, 0.001)
+    out = {}
+    for ties_on, contact_on, name in ((True, False, "ties"), (False, True, "contact"), (True, True, "both")):
+        for scale in (1.0, 0.3, 0.1, 0.03):
+            model = type("Flex", (FlexCorrected,), {"ties_on": ties_on, "contact_on": contact_on, "scale": scale})
+            res = {}
+            for anim, (design, nreg, targets) in br.animations(6.0).items():
+                run = animate(design, nreg, targets, 6.0, LegGeometry(), SimParams(), rate=br.RATE, every=5,
+                              model_cls=model, leg_reduction=leg, disk_reduction=dsk)
+                m = br.metrics(full[anim], run)
+                res[anim] = {"rel_rms": m["rel_rms"], "distance_rel_err": m["distance_rel_err"],
+                             "unstable": bool(run["unstable"])}
+            out[f"{name}_x{scale:g}"] = res
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--stage", default="all")
@@ -498,6 +619,10 @@ def main() -> None:
         put("interfaces", interfaces(leg, dsk, full20), "two legs, 2 s, every element at weight 1, enriched bases")
     if args.stage in ("all", "ties"):
         put("ties", ties(leg, dsk), "two legs, first 0.3 s, full and reduced order at three tie stiffnesses")
+    if args.stage == "flexibility":
+        for name, value in flexibility_study(br.run_full(6.0)).items():
+            put(f"flexibility/{name}", value, "shipped reduction, residual flexibility (times the scale) in "
+                "series with the ties and/or the floor contact (FlexCorrected), 6 s")
     if args.stage == "gait_snapshots":
         gait_snapshots()
     if args.stage == "distances_20s":

@@ -578,8 +578,24 @@ class ReducedModel(ModelBase):
             for g, i in enumerate(members):
                 self.where[i] = (gi, g)
         self.offsets = np.concatenate([[0], np.cumsum([p.mesh.num_nodes for p in scene.parts])]).astype(np.int64)
-        ties = scene.ties()
-        j = np.zeros((3 * len(ties), off))  # stretch d = J q + d0 (J: the ties' rows in the bases)
+        j, d0 = self.tie_rows()
+        k = prm.attach_stiffness
+        self.mass_damp = [prm.dt * prm.rayleigh_mass * grp.mass_r for grp in self.groups]  # h a M
+        self.set_tie_stiffness(k * j.T @ j, -k * j.T @ d0)
+        self.row_norm = max(grp.row_norm for grp in self.groups)
+        self.node_norm = max(grp.node_norm for grp in self.groups)
+        self.frames = _EdgeFrames(self.groups)
+        self.contact = _Contact(self.groups)
+        self.reset()
+
+    def tie_rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """The ties' stretch ``d = J q + d0`` in the reduced coordinates (3 rows per tie, world frame).
+
+        Returns:
+            ``(J (3 ties, size), d0 (3 ties,))``.
+        """
+        ties = self.scene.ties()
+        j = np.zeros((3 * len(ties), self.size))
         d0 = np.zeros(3 * len(ties))
         for r, t in enumerate(ties):
             (ga, ia), (gb, ib) = self.where[t.part_a], self.where[t.part_b]
@@ -590,26 +606,23 @@ class ReducedModel(ModelBase):
                 xb, jb = self.groups[gb].world_rows(ib, nb)
                 j[3 * r : 3 * r + 3, self.part_slices[t.part_b]] -= w * jb
                 d0[3 * r : 3 * r + 3] -= w * xb
-        k = prm.attach_stiffness
-        self.k_att = k * j.T @ j
-        self.f_att0 = -k * j.T @ d0
-        h = prm.dt
+        return j, d0
+
+    def set_tie_stiffness(self, k_att: np.ndarray, f_att0: np.ndarray) -> None:
+        """Use the tie force ``f_att0 - k_att q`` (``k_att (size, size)``; the scene's springs give
+        ``k J^T J`` and ``-k J^T d0``, see :meth:`tie_rows`); recomputes the terms built from it."""
+        h = self.scene.params.dt
+        self.k_att, self.f_att0 = k_att, f_att0
         # per-part diagonal blocks of h^2 K_att go into the step blocks; the rest stays global
-        self.tie_blocks = [h * h * self.k_att[grp.idx[:, :, None], grp.idx[:, None, :]] for grp in self.groups]
-        self.tie_rest = h * h * self.k_att
+        self.tie_blocks = [h * h * k_att[grp.idx[:, :, None], grp.idx[:, None, :]] for grp in self.groups]
+        self.tie_rest = h * h * k_att
         for grp in self.groups:
             self.tie_rest[grp.idx[:, :, None], grp.idx[:, None, :]] = 0.0
-        self.mass_damp = [h * prm.rayleigh_mass * grp.mass_r for grp in self.groups]  # h a M
         self.base_blocks = [grp.mass_r + tie for grp, tie in zip(self.groups, self.tie_blocks)]
-        self.f_ext0 = self.f_att0.copy()
+        self.f_ext0 = f_att0.copy()
         for grp in self.groups:
             self.f_ext0[grp.idx] += grp.grav_r
-        self.row_norm = max(grp.row_norm for grp in self.groups)
-        self.node_norm = max(grp.node_norm for grp in self.groups)
-        self.frames = _EdgeFrames(self.groups)
-        self.contact = _Contact(self.groups)
-        self._setup_arrow()
-        self.reset()
+        self._setup_arrow()  # its coupling blocks come from k_att
 
     def _setup_arrow(self) -> None:
         """Use block elimination when part 0 is alone in its group, all other parts form one group

@@ -21,7 +21,9 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import os
+import shutil
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -82,7 +84,10 @@ def main() -> None:
     ap.add_argument("--preset", default=None, help="--animations: reduction preset (default: the thesis's recipe)")
     ap.add_argument("--rounds", type=int, default=2, help="--animations: old/new rounds")
     args = ap.parse_args()
-    spec = importlib.util.spec_from_file_location("reduced_old", args.old_reduced_py)
+    # a fresh copy: numba cannot reload the kernels it cached for a module loaded from a file path
+    copy = Path(tempfile.mkdtemp()) / "reduced_old.py"
+    shutil.copy(args.old_reduced_py, copy)
+    spec = importlib.util.spec_from_file_location("reduced_old", copy)
     old = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(old)
     if args.animations:

@@ -3,6 +3,7 @@ the wall time of a 20-s episode of a 6-leg reduced robot on one core.
 
 Usage:
     python bench/soft_fem/bench_reduction.py [--seconds 6] [--stage all|full|grid|episode|speed|profile]
+        [--preset NAME] [--refine R]
 
 ``profile`` shows where a 20-s 6-leg episode spends its time (cProfile, own time per function).
 ``speed`` times full and reduced order back to back in one process (CPU time of the steps, each
@@ -27,7 +28,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 from coopt_soft_fem.env import PressureMap  # noqa: E402
-from coopt_soft_fem.fem.mesh import LegGeometry  # noqa: E402
+from coopt_soft_fem.fem.mesh import DEFAULT_LEG, LegGeometry  # noqa: E402
 from coopt_soft_fem.fem.reduced import ReducedModel  # noqa: E402
 from coopt_soft_fem.fem.scene import SimParams  # noqa: E402
 from coopt_soft_fem.reduction.build import cache_dir, load_reductions  # noqa: E402
@@ -81,9 +82,11 @@ def metrics(full: dict, red: dict) -> dict:
             "distance_rel_err": abs(dist_r - dist_f) / max(abs(dist_f), 1e-9)}
 
 
-def run_full(seconds: float, tie: str = "nodes") -> dict:
-    """The four animations at full order (cached; ``tie`` as in ``crawler_scene``)."""
-    path = cache_dir() / f"bench_full_{seconds:g}s{'' if tie == 'nodes' else '_' + tie}.npz"
+def run_full(seconds: float, tie: str = "nodes", geom: LegGeometry = DEFAULT_LEG) -> dict:
+    """The four animations at full order (cached; ``tie`` as in ``crawler_scene``; ``geom`` the leg,
+    whose ``refine`` other than 1 tags the cache file ``_r<refine>``)."""
+    tag = ("" if tie == "nodes" else "_" + tie) + ("" if geom.refine == 1 else f"_r{geom.refine}")
+    path = cache_dir() / f"bench_full_{seconds:g}s{tag}.npz"
     if path.exists():
         with np.load(path) as z:
             return json.loads(str(z["meta"])) | {k: {"positions": z[f"{k}_pos"], "centre": z[f"{k}_ctr"]}
@@ -91,7 +94,7 @@ def run_full(seconds: float, tie: str = "nodes") -> dict:
     out, meta = {}, {}
     for name, (design, nreg, targets) in animations(seconds).items():
         t0 = time.time()
-        res = animate(design, nreg, targets, seconds, LegGeometry(), SimParams(), rate=RATE, every=5, tie=tie)
+        res = animate(design, nreg, targets, seconds, geom, SimParams(), rate=RATE, every=5, tie=tie)
         wall = time.time() - t0
         print(f"full {name}: {wall:.1f} s wall for {seconds} s{' UNSTABLE' if res['unstable'] else ''}", flush=True)
         out[name] = {"positions": res["positions"], "centre": res["centre"]}
@@ -104,12 +107,13 @@ def run_full(seconds: float, tie: str = "nodes") -> dict:
     return meta | out
 
 
-def run_reduced(seconds: float, mode_tol: float, hyper_tol: float, tangent_every: int = 1) -> dict:
-    leg, dsk = load_reductions(LegGeometry(), mode_tol, hyper_tol)
+def run_reduced(seconds: float, mode_tol: float, hyper_tol: float, tangent_every: int = 1,
+                geom: LegGeometry = DEFAULT_LEG) -> dict:
+    leg, dsk = load_reductions(geom, mode_tol, hyper_tol)
     out = {}
     for name, (design, nreg, targets) in animations(seconds).items():
         t0, c0 = time.time(), time.process_time()
-        res = animate(design, nreg, targets, seconds, LegGeometry(), SimParams(tangent_every=tangent_every),
+        res = animate(design, nreg, targets, seconds, geom, SimParams(tangent_every=tangent_every),
                       rate=RATE, every=5, model_cls=ReducedModel, leg_reduction=leg, disk_reduction=dsk)
         out[name] = {"positions": res["positions"], "centre": res["centre"], "wall": time.time() - t0,
                      "cpu": time.process_time() - c0,
@@ -195,7 +199,7 @@ def _step_cpu(model, nreg: int, targets, seconds: float, reps: int = 1) -> float
     return total / reps
 
 
-def speed_ratio(seconds: float = 6.0, preset: str | None = None) -> dict:
+def speed_ratio(seconds: float = 6.0, preset: str | None = None, geom: LegGeometry = DEFAULT_LEG) -> dict:
     """CPU seconds, full vs reduced, on the first ``seconds`` of each test animation.
 
     Both run in this process one after the other (same load), timed with ``time.process_time``
@@ -205,14 +209,14 @@ def speed_ratio(seconds: float = 6.0, preset: str | None = None) -> dict:
     from coopt_soft_fem.fem.model import FullModel
     from coopt_soft_fem.fem.robot import crawler_scene
 
-    leg, dsk = (load_reductions(LegGeometry(), preset=get_preset(preset)) if preset
-                else load_reductions(LegGeometry(), 0.0032, 0.001))
+    leg, dsk = (load_reductions(geom, preset=get_preset(preset)) if preset
+                else load_reductions(geom, 0.0032, 0.001))
     out = {}
     for name, (design, nreg, targets) in animations(6.0).items():
-        scene = crawler_scene(design, LegGeometry(), SimParams())
+        scene = crawler_scene(design, geom, SimParams())
         scene.n_regulators = nreg
         full = _step_cpu(FullModel(scene), nreg, targets, seconds)
-        scene = crawler_scene(design, LegGeometry(), SimParams(), leg, dsk)
+        scene = crawler_scene(design, geom, SimParams(), leg, dsk)
         scene.n_regulators = nreg
         red = _step_cpu(ReducedModel(scene), nreg, targets, seconds, reps=2 if preset else 5)
         out[name] = {"full_cpu_s": full, "reduced_cpu_s": red, "speedup": full / red, "seconds": seconds,
@@ -227,7 +231,9 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=6.0)
     ap.add_argument("--stage", default="all")
     ap.add_argument("--preset", default=None, help="reduction preset for --stage speed (default: the thesis's recipe)")
+    ap.add_argument("--refine", type=int, default=1, help="leg mesh refinement (LegGeometry.refine)")
     args = ap.parse_args()
+    geom = LegGeometry(refine=args.refine)
     OUT.mkdir(parents=True, exist_ok=True)
     # the 6-s runs are the reference report; other durations get their own file
     report_path = OUT / ("reduction.json" if args.seconds == 6.0 else f"reduction_{args.seconds:g}s.json")
@@ -241,18 +247,23 @@ def main() -> None:
         report["episode_profile"] = profile_episode()
         report_path.write_text(json.dumps(report, indent=2))
     if args.stage in ("all", "speed"):
-        report["speed_cpu" + (f"_{args.preset}" if args.preset else "")] = speed_ratio(args.seconds, args.preset)
+        key = "speed_cpu" + (f"_{args.preset}" if args.preset else "") + (f"_r{args.refine}" if args.refine > 1 else "")
+        report[key] = speed_ratio(args.seconds, args.preset, geom)
         report_path.write_text(json.dumps(report, indent=2))
     if args.stage in ("all", "full", "grid"):
-        full = run_full(args.seconds)
-        report["full_wall_s"] = {k: full[f"{k}_wall"] for k in animations(args.seconds)}
+        full = run_full(args.seconds, geom=geom)
+        report["full_wall_s" + (f"_r{args.refine}" if args.refine > 1 else "")] = {
+            k: full[f"{k}_wall"] for k in animations(args.seconds)}
+        if args.refine > 1 and args.stage == "full":  # its reductions are built separately
+            report_path.write_text(json.dumps(report, indent=2))
+            return
         grid = [(0.0032, 0.001)] + [(m, e) for m in (0.01, 0.0032, 0.001) for e in (0.01, 0.001, 0.0001)]
         if args.stage == "full":
             grid = grid[:1]
         rows = []
         for m, e in dict.fromkeys(grid):
             for te in ((1, 4) if (m, e) == (0.0032, 0.001) else (1,)):
-                red = run_reduced(args.seconds, m, e, te)
+                red = run_reduced(args.seconds, m, e, te, geom)
                 per = {}
                 for name in animations(args.seconds):
                     met = metrics(full[name], red[name])

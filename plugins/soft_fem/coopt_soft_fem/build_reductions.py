@@ -1,10 +1,13 @@
 """Command line: build the crawler's modular reduction (leg + disk) into the cache.
 
 Usage: ``python -m coopt_soft_fem.build_reductions [--mode-tol 0.0032] [--hyper-tol 0.001] [--grid]
-[--preset NAME]``. ``--grid`` builds the 3 x 3 tolerance grid from one set of snapshots (saved
-alongside); ``--preset`` builds a named recipe of :mod:`coopt_soft_fem.reduction.presets` instead
-(``accurate``: about 40 CPU-minutes of full-order snapshots the first time). Snapshots are cached in
-the same folder (``snapshots_default.npz``, ``snapshots_gaits_<count>.npz``) and reused.
+[--preset NAME] [--refine R]``. ``--grid`` builds the 3 x 3 tolerance grid from one set of snapshots
+(saved alongside); ``--preset`` builds a named recipe of :mod:`coopt_soft_fem.reduction.presets`
+instead (``accurate``: about 40 CPU-minutes of full-order snapshots the first time); ``--refine``
+reduces a finer leg mesh (``LegGeometry.refine``; 2: 7,776 tetrahedra, whose full-order snapshots
+cost about 15x the default mesh's). Snapshots are cached in the same folder
+(``snapshots_default.npz``, ``snapshots_gaits_<count>.npz``, tagged ``_r<R>`` for a refined mesh)
+and reused.
 """
 
 from __future__ import annotations
@@ -49,19 +52,21 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--p-max", type=float, default=343.5, help="simulated pressure of the 'on' state (kPa)")
     ap.add_argument("--grid", action="store_true", help="also build the 3x3 grid of the thesis's figure 5.8")
     ap.add_argument("--preset", default=None, help=f"build a named recipe instead: {', '.join(PRESETS)}")
+    ap.add_argument("--refine", type=int, default=1, help="leg mesh refinement (LegGeometry.refine)")
     args = ap.parse_args(argv)
     try:
         preset = None if args.preset is None else get_preset(args.preset, "--preset")
+        geom = LegGeometry(refine=args.refine)
     except CooptError as err:
         print(f"build_reductions: error: {err}", file=sys.stderr)
         return 2
-    geom = LegGeometry()
+    tag = "" if geom.refine == 1 else f"_r{geom.refine}"
     t0 = time.time()
-    snaps = cached(cache_dir() / "snapshots_default.npz", lambda: collect_snapshots(geom, args.p_max, 600.0))
+    snaps = cached(cache_dir() / f"snapshots_default{tag}.npz", lambda: collect_snapshots(geom, args.p_max, 600.0))
     if preset is not None:
         gaits = None
         if preset.gait_snapshots:
-            gaits = cached(cache_dir() / f"snapshots_gaits_{preset.gait_snapshots}.npz",
+            gaits = cached(cache_dir() / f"snapshots_gaits_{preset.gait_snapshots}{tag}.npz",
                            lambda: collect_gait_snapshots(geom, args.p_max, preset.gait_snapshots))
         print(f"reducing with preset {preset.name}: {preset.description}")
         build_preset(preset, geom, args.p_max, snapshots=snaps, gait_snapshots=gaits)

@@ -10,6 +10,8 @@ from coopt_soft_fem.fem.pressure import chamber_volume, pressure_forces, pressur
 from coopt_soft_fem.fem.scene import Part, Scene, SimParams
 from scipy.spatial.transform import Rotation
 
+from coopt_core.errors import ConfigError
+
 
 @pytest.fixture(scope="module")
 def leg():
@@ -198,3 +200,28 @@ def test_pressure_bends_leg_toward_bottom(leg):
         model.solve_static(np.array([p]))
         z.append(model.x[tip, 2].mean() - lifted.nodes[tip, 2].mean())
     assert z[0] < 0 and z[1] < 1.5 * z[0]  # bends down, more with more pressure
+
+
+def test_refined_leg_is_the_same_solid_on_a_finer_mesh(leg):
+    """``refine=2`` splits every cell into 8: the same solid, chambers and attachment points, and
+    (linear tetrahedra lock in bending) a softer leg, bending further under the same pressure."""
+    fine = M.pneunet_leg(M.LegGeometry(n_chambers=3, refine=2))
+    assert fine.num_tets == 8 * leg.num_tets and fine.volumes().min() > 0
+    assert fine.volumes().sum() == pytest.approx(leg.volumes().sum(), rel=1e-12)
+    assert chamber_volume(fine.nodes, fine.chamber_faces) == pytest.approx(
+        chamber_volume(leg.nodes, leg.chamber_faces), rel=1e-12)
+    assert fine.lumped_masses().sum() == pytest.approx(leg.lumped_masses().sum(), rel=1e-12)
+    np.testing.assert_allclose(fine.nodes[fine.node_sets["attach"]], leg.nodes[leg.node_sets["attach"]], atol=1e-12)
+    bend = []
+    for mesh in (leg, fine):
+        lifted = mesh.transformed(np.eye(3), (0, 0, 50))
+        model = FullModel(Scene([Part(lifted, regulator=0, fixed=mesh.node_sets["root"])],
+                                params=SimParams(gravity=(0, 0, 0))))
+        assert model.solve_static(np.array([10.0])) < 1e-6
+        tip = mesh.node_sets["tip"]
+        bend.append(model.x[tip, 2].mean() - lifted.nodes[tip, 2].mean())
+    assert 1.2 * bend[0] < bend[1] < bend[0] < 0  # measured: -0.098 and -0.107 mm
+    with pytest.raises(ConfigError, match="'refine' must be an integer >= 1"):
+        M.LegGeometry(refine=0)
+    with pytest.raises(ConfigError, match="'refine' must be an integer >= 1"):
+        M.LegGeometry(refine=1.5)

@@ -365,6 +365,18 @@ def test_implicit_slip_speed_solves_the_regularised_law():
     assert np.all(np.abs(resid) <= 1e-11 * (free + eps))
 
 
+def test_missing_reduction_names_the_command_that_builds_it(tmp_path, monkeypatch):
+    """A refined mesh has no shipped reduction: the error names the build command with ``--refine``;
+    another geometry is pointed to the Python call."""
+    monkeypatch.setenv("COOPT_SOFT_FEM_CACHE", str(tmp_path))
+    with pytest.raises(ConfigError, match=r"build_reductions --mode-tol 0.0032 --hyper-tol 0.001 --refine 2'"):
+        B.load_reductions(M.LegGeometry(refine=2))
+    with pytest.raises(ConfigError, match=r"build_reductions --preset accurate --refine 2'"):
+        B.load_reductions(M.LegGeometry(refine=2), preset=get_preset("accurate"))
+    with pytest.raises(ConfigError, match=r"for this geometry call .*build_reductions\(geom, ...\) from Python"):
+        B.load_reductions(TINY)
+
+
 def test_friction_terms_match_their_definition():
     """The compiled friction terms and their BLAS twin give ``C = sum_n c_n (x_n x_n^T + y_n y_n^T)``
     and ``C qd``, padding rows (``c = 0``) contributing nothing."""

@@ -118,6 +118,8 @@ def test_bad_parameters_raise():
         SoftFemSimulator(preset="acurate")
     with pytest.raises(ConfigError, match="unknown field"):
         SoftFemSimulator(leg={"chambers": 3})
+    with pytest.raises(ConfigError, match="'refine' must be an integer >= 1"):
+        SoftFemSimulator(leg={"refine": 0})
     with pytest.raises(ConfigError, match="pressure_map"):
         SoftFemSimulator(pressure_map={"real": [1]})
     assert PressureMap()(np.array([10.0, 90.0, 0.0])).tolist() == pytest.approx([29.5, 343.5, 0.0])

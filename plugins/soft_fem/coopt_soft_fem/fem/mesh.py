@@ -273,6 +273,10 @@ class LegGeometry:
         chamber_height: Cavity height.
         top_wall: Roof thickness.
         root_x: x of the leg's root face in the disk frame.
+        refine: Cells per feature interval along each axis: 1 is the default mesh (972 tetrahedra),
+            2 splits every cell into 8 (7,776 tetrahedra, about the thesis's 8,473). A finer mesh
+            costs full order more and a reduced model (once reduced: its reductions are keyed by the
+            mesh) about the same.
     """
 
     n_chambers: int = 6
@@ -287,8 +291,12 @@ class LegGeometry:
     chamber_height: float = 8.0
     top_wall: float = 2.5
     root_x: float = 20.0
+    refine: int = 1
 
     def __post_init__(self) -> None:
+        if not (isinstance(self.refine, int | np.integer) and not isinstance(self.refine, bool) and self.refine >= 1):
+            raise ConfigError(f"Leg geometry 'refine' must be an integer >= 1 (cells per feature interval); "
+                              f"got {self.refine!r}.")
         if self.n_chambers < 1:
             raise ConfigError(f"A leg needs at least 1 chamber; got n_chambers={self.n_chambers}.")
         for name in ("root_length", "tip_length", "wall", "chamber_length", "side_wall", "paper",
@@ -299,7 +307,13 @@ class LegGeometry:
             raise ConfigError(f"Leg width {self.width} must exceed twice the side wall {self.side_wall}.")
 
     def lines(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Grid lines along x, y, z."""
+        """Grid lines along x, y, z: the :meth:`feature_lines`, each interval split into ``refine``."""
+        r = self.refine
+        return tuple(np.concatenate([np.linspace(a, b, r + 1)[:-1] for a, b in zip(v[:-1], v[1:])] + [v[-1:]])
+                     for v in self.feature_lines())  # type: ignore[return-value]
+
+    def feature_lines(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The unrefined grid lines along x, y, z: the leg's features (root, chambers, walls, layers)."""
         xs = [0.0, self.root_length / 2, self.root_length]
         for c in range(self.n_chambers):
             if c:
@@ -336,7 +350,7 @@ def pneunet_leg(geom: LegGeometry | None = None, mass: float = LEG_MASS) -> TetM
     faces (the part of the leg inside the disk); ``"tip"`` the nodes of the tip face.
     """
     g = geom or LegGeometry()
-    xs, ys, zs = g.lines()
+    xs, ys, zs = g.feature_lines()
     nx, ny, nz = len(xs) - 1, 3, 4
     cells = np.zeros((nx, ny, nz), dtype=np.int64)
     cells[:, :, 0] = 1
@@ -344,7 +358,9 @@ def pneunet_leg(geom: LegGeometry | None = None, mass: float = LEG_MASS) -> TetM
     for c in range(g.n_chambers):
         cavity[2 + 2 * c, 1, 2] = True
     cells[cavity] = -1
-    mesh = voxel_mesh(cells, (xs, ys, zs), [SILICONE, PAPER], mass, cavity, "pneunet")
+    for axis in range(3):  # every feature cell into refine^3 cells
+        cells, cavity = (np.repeat(a, g.refine, axis=axis) for a in (cells, cavity))
+    mesh = voxel_mesh(cells, g.lines(), [SILICONE, PAPER], mass, cavity, "pneunet")
     z0, z1 = disk_layers(g)
     targets = [(xs[1], s * g.width / 2, z) for z in (z0, z1) for s in (-1, 1)]
     mesh.node_sets["attach"] = np.array([_nearest(mesh.nodes, t) for t in targets])
@@ -357,7 +373,7 @@ def pneunet_leg(geom: LegGeometry | None = None, mass: float = LEG_MASS) -> TetM
 
 def disk_layers(g: LegGeometry) -> tuple[float, float]:
     """z of the disk's bottom and top faces: grid levels of the leg so attachment nodes coincide."""
-    zs = g.lines()[2]
+    zs = g.feature_lines()[2]
     return (float(zs[2]), float(zs[4]))
 
 

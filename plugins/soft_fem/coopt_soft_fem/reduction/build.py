@@ -11,7 +11,7 @@ import hashlib
 import json
 import os
 import time
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import numpy as np
@@ -49,7 +49,7 @@ def reduction_key(geom: LegGeometry, mode_tol: float, hyper_tol: float, p_max: f
     leg, dsk = crawler_meshes(geom)
     recipe: dict = {"mode_tol": mode_tol, "hyper_tol": hyper_tol}
     if preset is not None:  # the recipe, not its description
-        recipe = {"preset": preset.name, "leg": asdict(preset.leg), "disk": asdict(preset.disk),
+        recipe = {"preset": preset.name, "leg_recipe": asdict(preset.leg), "disk_recipe": asdict(preset.disk),
                   "gait_snapshots": preset.gait_snapshots}
     blob = json.dumps({"leg": leg.key(), "disk": dsk.key(), **recipe,
                        "p_max": p_max, "recipe": RECIPE_VERSION, "designs": SNAPSHOT_DESIGNS})
@@ -185,16 +185,20 @@ def load_reductions(geom: LegGeometry = DEFAULT_LEG, mode_tol: float = 0.0032, h
             red[0].check_mesh(leg)
             red[1].check_mesh(dsk)
             return red[0], red[1]
+    refine = f" --refine {geom.refine}" if geom.refine != 1 else ""
+    scale = "; a full-order step of a refine=2 mesh costs about 15x the default's" if geom.refine != 1 else ""
+    other = ("" if replace(geom, refine=1) == DEFAULT_LEG else " (the command builds the default leg, refined or "
+             "not; for this geometry call coopt_soft_fem.reduction.build.build_reductions(geom, ...) from Python)")
     if preset is not None:
         raise ConfigError(
             f"The '{preset.name}' reduction of this crawler (key {key}, leg geometry {geom}) is not cached in "
             f"{cache_dir()} or shipped in {PACKAGED}. Build it once with 'python -m "
-            f"coopt_soft_fem.build_reductions --preset {preset.name}' (full-order snapshots: about "
-            f"{10 + 3 * preset.gait_snapshots} CPU-minutes), or use sim.preset=null or sim.mode=full."
+            f"coopt_soft_fem.build_reductions --preset {preset.name}{refine}'{other} (full-order snapshots: about "
+            f"{10 + 3 * preset.gait_snapshots} CPU-minutes{scale}), or use sim.preset=null or sim.mode=full."
         )
     raise ConfigError(
         f"No reduction of this crawler (key {key}: mode_tol={mode_tol}, hyper_tol={hyper_tol}, "
         f"leg geometry {geom}) is cached in {cache_dir()} or shipped in {PACKAGED}. Build it once with "
-        f"'python -m coopt_soft_fem.build_reductions --mode-tol {mode_tol} --hyper-tol {hyper_tol}' "
-        f"(minutes of full-order simulation), or use the simulator with mode=full."
+        f"'python -m coopt_soft_fem.build_reductions --mode-tol {mode_tol} --hyper-tol {hyper_tol}{refine}'"
+        f"{other} (minutes of full-order simulation{scale}), or use the simulator with mode=full."
     )

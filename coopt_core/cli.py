@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import re
+import shutil
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -260,9 +261,22 @@ def _hydra_entry(cfg: DictConfig) -> None:
             print(f"coopt: error in {run_dir}: {exc}", file=sys.stderr)
             return
         print(f"coopt: error: {exc}", file=sys.stderr)
+        _discard_if_empty(run_dir)
         sys.exit(2)
     assert result is not None
     print_result(run_dir, result)
+
+
+def _discard_if_empty(run_dir: Path) -> None:
+    """Remove a run directory a failed start left with nothing but Hydra's files and an empty log
+    (a mistyped setting should not leave an empty run behind); anything else there is kept."""
+    entries = {p.name for p in run_dir.iterdir()} if run_dir.is_dir() else {"?"}
+    log = run_dir / "coopt.log"
+    if entries <= {".hydra", "coopt.log"} and (not log.exists() or log.stat().st_size == 0):
+        shutil.rmtree(run_dir, ignore_errors=True)
+        day = run_dir.parent  # the default layout's runs/<date>/, if that run was its only one
+        if re.fullmatch(r"\d{4}-\d{2}-\d{2}", day.name) and day.is_dir() and not any(day.iterdir()):
+            day.rmdir()
 
 
 def print_result(run_dir: Path, result: RunResult) -> None:

@@ -66,6 +66,8 @@ def test_user_error_in_a_real_process_has_exit_code_2_and_no_traceback(cli):
     assert_user_error(cli("run", "+space=pendulum_armm"), "Did you mean 'pendulum_arm'?")
     assert_user_error(cli("run", "+space=pendulum_arm", "budget=smoke", "trainer.population=many"),
                       "must be int")  # raised after Hydra composed the config
+    runs = cli.cwd / "runs"
+    assert not (runs.exists() and list(runs.rglob(".hydra")))  # the failed start left no empty run behind
 
 
 def test_unknown_command(cli):

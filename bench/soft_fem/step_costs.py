@@ -6,8 +6,10 @@ Usage:
 Steps the six-leg test animation for 1 s on the reduction (``--preset``, default the thesis's recipe),
 then times, on its legs' current state, each piece of the elastic and pressure forces
 (:meth:`_Group.internal`) and, on the same rows: ``ssyrk`` for the tangent, the rows formed from
-element edges (``T_e (6 x 9)`` times edge differences; a stand-in of the right shapes), and one
-matrix-free product ``Q^T (Q v)`` (what a Krylov solve pays per iteration). Milliseconds, median of
+element edges (``T_e (6 x 9)`` times edge differences; a stand-in of the right shapes), one
+matrix-free product ``Q^T (Q v)`` (what a Krylov solve pays per iteration), the pressure product in
+double precision (as before session 11), and both implementations of the friction terms on the
+current floor contact. Milliseconds, median of
 repeats (docs/soft_fem_results.md, session 11).
 """
 
@@ -27,7 +29,7 @@ from scipy.linalg.blas import ssyrk  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_reduction as br  # noqa: E402
 from coopt_soft_fem.fem.mesh import LegGeometry  # noqa: E402
-from coopt_soft_fem.fem.reduced import ReducedModel  # noqa: E402
+from coopt_soft_fem.fem.reduced import ReducedModel, _friction_terms, _friction_terms_blas  # noqa: E402
 from coopt_soft_fem.fem.scene import SimParams  # noqa: E402
 from coopt_soft_fem.reduction.build import load_reductions  # noqa: E402
 from coopt_soft_fem.reduction.presets import get_preset  # noqa: E402
@@ -62,6 +64,7 @@ def main() -> None:
     rng = np.random.default_rng(0)
     s2, edges = (rng.standard_normal(s).astype(grp.dtype) for s in ((ns, 6, 3, 3), (ns, 9, m + 1)))
     tbuf = np.empty((ns, G, 6, 3, 3), dtype=grp.dtype)
+    kp1_double = grp.kp1.astype(float)
     frames_t = frames.astype(grp.dtype).transpose(1, 0, 3, 2)
 
     def edge_rows() -> None:
@@ -78,7 +81,16 @@ def main() -> None:
         "alt: ssyrk tangent": lambda: [ssyrk(1.0, np.asfortranarray(qc[g, :, :m]), trans=1) for g in range(G)],
         "alt: rows from edges": edge_rows,
         "alt: one Q^T (Q v)": lambda: np.matmul(qc[:, :, :m].transpose(0, 2, 1), np.matmul(qc[:, :, :m], v)),
+        "was: pressure, double": lambda: q @ kp1_double,
     }
+    ctp, h = model.scene.params.contact, model.scene.params.dt
+    con = model.contact.normal(model.q, model.qd, ctp, h)
+    if con is not None:  # friction terms of the floor contact now, both implementations
+        rxy, fn, v0 = con[2]
+        coef = h * ctp.friction * fn / np.sqrt(np.einsum("pki,pki->pk", v0, v0) + ctp.slip_velocity ** 2)
+        qd = np.ascontiguousarray(model.contact.qq[:, :, 1])
+        pieces["friction terms, BLAS"] = lambda: _friction_terms_blas(rxy, coef, qd)
+        pieces["friction terms, loops"] = lambda: _friction_terms(rxy, coef, qd)
     print(f"{G} legs, {m} modes, {ns} sampled elements, rows {grp.dtype.__name__}, "
           f"precomputed rows {grp.P.nbytes / 1e6:.1f} MB, per-step rows {qc.nbytes / 1e6:.1f} MB")
     for name, fn in pieces.items():

@@ -276,7 +276,8 @@ class LegGeometry:
         refine: Cells per feature interval along each axis: 1 is the default mesh (972 tetrahedra),
             2 splits every cell into 8 (7,776 tetrahedra, about the thesis's 8,473). A finer mesh
             costs full order more and a reduced model (once reduced: its reductions are keyed by the
-            mesh) about the same.
+            mesh) about the same. At 2 the leg inverts elements above about 315 sim kPa, below the
+            default pressure map's top (343.5), so it is not yet a drop-in crawler leg.
     """
 
     n_chambers: int = 6

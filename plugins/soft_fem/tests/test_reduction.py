@@ -258,6 +258,8 @@ def test_build_command_rejects_an_unknown_preset(capsys):
     assert main(["--preset", "acurate"]) == 2
     err = capsys.readouterr().err
     assert "--preset 'acurate' is not a reduction preset. Did you mean 'accurate'?" in err and "Traceback" not in err
+    assert main(["--refine", "0"]) == 2
+    assert "'refine' must be an integer >= 1" in capsys.readouterr().err
 
 
 def test_shipped_accurate_preset_loads():

@@ -487,7 +487,12 @@ class FlexCorrected(ReducedModel):
         super().__init__(scene)
         prm = scene.params
         shift = (1 + prm.dt * prm.rayleigh_mass) / (prm.dt ** 2 + prm.dt * prm.rayleigh_stiffness)
-        self.flex = [self.scale * residual_flexibility(p.mesh, p.reduction, shift) for p in scene.parts]
+        per_part: dict[tuple[int, int], np.ndarray] = {}  # one per mesh and reduction (every leg shares one)
+        for p in scene.parts:
+            key = (id(p.mesh), id(p.reduction))
+            if key not in per_part:
+                per_part[key] = self.scale * residual_flexibility(p.mesh, p.reduction, shift)
+        self.flex = [per_part[(id(p.mesh), id(p.reduction))] for p in scene.parts]
         if self.ties_on:
             self._flexible_ties()
         if self.contact_on:  # world z-z flexibility among each contact stack row's contact nodes

@@ -3,11 +3,14 @@
 Usage:
     python bench/soft_fem/refined_mesh.py --stage cost [--steps 40]
     python bench/soft_fem/refined_mesh.py --stage ramp
+    python bench/soft_fem/refined_mesh.py --stage rig
 
 ``cost``: CPU seconds per full-order step on the default and the refine=2 mesh, for the six-leg and
 the two-leg test animations (their first ``steps`` steps). ``ramp``: a leg clamped at its root, gravity
 on, its pressure ramped at the rate limit to the top of the default pressure map (343.5 sim kPa) and
-held: tip deflection along the way, and whether (and when) a step is flagged. Prints its numbers
+held: tip deflection along the way, and whether (and when) a step is flagged. ``rig``: the
+calibration's quasi-static bending rig (:class:`~coopt_soft_fem.calibrate.BendingRig`, 12 levels up to
+343.5 sim kPa) on both meshes: the bending curve, or where the refined leg fails. Prints its numbers
 (docs/soft_fem_results.md, session 11).
 """
 
@@ -61,12 +64,25 @@ def ramp(seconds: float = 1.5, p_top: float = 343.5) -> None:
         print(f"refine {refine}: {time.process_time() - c0:.1f} s CPU")
 
 
+def rig() -> None:
+    from coopt_soft_fem.calibrate import BendingRig
+
+    from coopt_core.errors import ConfigError
+
+    for refine in (1, 2):
+        try:
+            _, angles = BendingRig(LegGeometry(refine=refine), p_hi=343.5, levels=12, settle=0.4).curve()
+            print(f"refine {refine}: bend {np.round(angles, 1)} deg at 0-343.5 sim kPa", flush=True)
+        except ConfigError as err:
+            print(f"refine {refine}: {err}", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--stage", choices=("cost", "ramp"), required=True)
+    ap.add_argument("--stage", choices=("cost", "ramp", "rig"), required=True)
     ap.add_argument("--steps", type=int, default=40)
     args = ap.parse_args()
-    cost(args.steps) if args.stage == "cost" else ramp()
+    {"cost": lambda: cost(args.steps), "ramp": ramp, "rig": rig}[args.stage]()
 
 
 if __name__ == "__main__":

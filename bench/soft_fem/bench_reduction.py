@@ -41,8 +41,14 @@ RATE = 150.0 * PMAP.slope  # simulated kPa/s
 FWD = np.array([np.cos(np.radians(22.5)), np.sin(np.radians(22.5))])
 
 
-def animations(seconds: float):
-    """The four test animations of the thesis (design, regulators, targets(t) in simulator kPa)."""
+def animations(seconds: float, p_top: float = 343.5):
+    """The four test animations of the thesis (design, regulators, targets(t) in simulator kPa).
+
+    ``p_top`` is the simulated pressure of real 90 kPa: the targets are the default map's scaled by
+    ``p_top / 343.5`` (a map proportional to the default one; rate-limit them at ``RATE`` times that)."""
+    k = p_top / 343.5
+    if k != 1.0:
+        return {name: (d, n, lambda t, f=f: k * np.asarray(f(t))) for name, (d, n, f) in animations(seconds).items()}
     hi = float(PMAP(np.array([90.0]))[0])
     verts = gray_code(4)
     hold = seconds / len(verts)

@@ -2,8 +2,13 @@
 
 Usage:
     python bench/soft_fem/refined_mesh.py --stage cost [--steps 40]
-    python bench/soft_fem/refined_mesh.py --stage ramp
+    python bench/soft_fem/refined_mesh.py --stage ramp [--p-top 343.5] [--seconds 1.5]
     python bench/soft_fem/refined_mesh.py --stage rig
+    python bench/soft_fem/refined_mesh.py --stage full --p-top 240 [--only NAME] [--seconds 6]
+    python bench/soft_fem/refined_mesh.py --stage snapshots --p-top 240 [--only INDEX]
+    python -m coopt_soft_fem.build_reductions --refine 2 --p-max 240 [--mode-tol M --hyper-tol E]
+    python bench/soft_fem/refined_mesh.py --stage accuracy --p-top 240 [--mode-tol M --hyper-tol E]
+    python bench/soft_fem/refined_mesh.py --stage speed --p-top 240 [--mode-tol M --hyper-tol E] [--seconds 1]
 
 ``cost``: CPU seconds per full-order step on the default and the refine=2 mesh, for the six-leg and
 the two-leg test animations (their first ``steps`` steps). ``ramp``: a leg clamped at its root, gravity
@@ -12,11 +17,22 @@ held: tip deflection along the way, and whether (and when) a step is flagged. ``
 calibration's quasi-static bending rig (:class:`~coopt_soft_fem.calibrate.BendingRig`, 12 levels up to
 343.5 sim kPa) on both meshes: the bending curve, or where the refined leg fails. Prints its numbers
 (docs/soft_fem_results.md, session 11).
+
+The refined leg holds up to about 250 sim kPa (session 12), so its reductions are measured at a pressure
+map scaled to ``--p-top`` (sim kPa of real 90 kPa, the default map times ``p_top / 343.5``):
+``full`` runs the four test animations at full order (one file per animation in the cache, so they can
+run as separate processes: ``--only NAME``), ``snapshots`` the default recipe's hypercube snapshot
+designs (``--only INDEX`` for one; once all are there they are joined into the file
+``build_reductions --refine 2 --p-max P`` reuses), ``accuracy`` compares a built reduction with the full
+runs (relative RMS node error, 6-s crawl distance, CPU of the reduced runs against the full runs' own
+CPU), ``speed`` times full and reduced order back to back in one process on the first ``--seconds`` of
+each animation. Results: ``bench/soft_fem/results/refined_mesh.json``.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import time
@@ -30,8 +46,17 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_reduction as br  # noqa: E402
 from coopt_soft_fem.fem.mesh import LegGeometry, pneunet_leg  # noqa: E402
 from coopt_soft_fem.fem.model import FullModel  # noqa: E402
+from coopt_soft_fem.fem.reduced import ReducedModel  # noqa: E402
 from coopt_soft_fem.fem.robot import crawler_scene  # noqa: E402
 from coopt_soft_fem.fem.scene import Part, Scene, SimParams  # noqa: E402
+from coopt_soft_fem.reduction.build import (  # noqa: E402
+    SNAPSHOT_DESIGNS,
+    cache_dir,
+    load_reductions,
+    snapshot_rates,
+    snapshot_tag,
+)
+from coopt_soft_fem.reduction.snapshots import animate, hypercube_schedule  # noqa: E402
 
 
 def cost(steps: int) -> None:
@@ -44,6 +69,115 @@ def cost(steps: int) -> None:
             cpu = br._step_cpu(FullModel(scene), nreg, targets, steps * scene.params.dt)
             print(f"refine {refine}, {name}: {nodes} nodes, {cpu / steps * 1e3:.0f} ms CPU per full-order step",
                   flush=True)
+
+
+REFINED = LegGeometry(refine=2)
+RESULTS = Path(__file__).resolve().parent / "results" / "refined_mesh.json"
+
+
+def _record(key: str, value) -> None:
+    report = json.loads(RESULTS.read_text()) if RESULTS.exists() else {}
+    report[key] = value
+    RESULTS.parent.mkdir(parents=True, exist_ok=True)
+    RESULTS.write_text(json.dumps(report, indent=2))
+
+
+def _full_path(name: str, seconds: float, p_top: float) -> Path:
+    return cache_dir() / f"refined_full_{seconds:g}s{snapshot_tag(REFINED, p_top)}_{name}.npz"
+
+
+def full(p_top: float, seconds: float, only: str | None) -> None:
+    """Full-order test animations of the refined crawler at the scaled map (cached, one file each)."""
+    k = p_top / 343.5
+    for name, (design, nreg, targets) in br.animations(seconds, p_top).items():
+        path = _full_path(name, seconds, p_top)
+        if (only and name != only) or path.exists():
+            continue
+        c0 = time.process_time()
+        res = animate(design, nreg, targets, seconds, REFINED, SimParams(), rate=k * br.RATE, every=5)
+        meta = {"cpu_s": time.process_time() - c0, "unstable": bool(res["unstable"]),
+                "reason": res["model"].reason if res["unstable"] else ""}
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(path, positions=res["positions"], centre=res["centre"], meta=np.array(json.dumps(meta)))
+        print(f"full {name}: {meta}", flush=True)
+
+
+def snapshots(p_top: float, only: int | None) -> None:
+    """The default recipe's hypercube snapshots on the refined leg, one file per design, then joined."""
+    rate = snapshot_rates(p_top)[0]
+    tag = snapshot_tag(REFINED, p_top)
+    parts = [cache_dir() / f"snapshots_default{tag}_part{i}.npz" for i in range(len(SNAPSHOT_DESIGNS))]
+    for i, (design, hold) in enumerate(SNAPSHOT_DESIGNS):
+        if (only is not None and i != only) or parts[i].exists():
+            continue
+        n = max(design)
+        targets, duration = hypercube_schedule(n, hold, p_top, rate)
+        c0 = time.process_time()
+        out = animate(design, n, targets, duration, REFINED, None, rate=rate, every=2)
+        parts[i].parent.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(parts[i], leg=out["leg"], disk=out["disk"])
+        print(f"snapshots of {design}: {len(out['disk'])} states, {time.process_time() - c0:.0f} s CPU"
+              f"{' (UNSTABLE, truncated)' if out['unstable'] else ''}", flush=True)
+    if all(p.exists() for p in parts):
+        loaded = [np.load(p) for p in parts]
+        joined = {k: np.concatenate([z[k] for z in loaded]) for k in ("leg", "disk")}
+        np.savez_compressed(cache_dir() / f"snapshots_default{tag}.npz", **joined)
+        print(f"joined into {cache_dir() / f'snapshots_default{tag}.npz'}: {len(joined['disk'])} disk states")
+
+
+def _reduced_runs(p_top: float, seconds: float, mode_tol: float, hyper_tol: float) -> dict:
+    leg, dsk = load_reductions(REFINED, mode_tol, hyper_tol, p_top)
+    out = {}
+    for name, (design, nreg, targets) in br.animations(seconds, p_top).items():
+        c0 = time.process_time()
+        res = animate(design, nreg, targets, seconds, REFINED, SimParams(), rate=p_top / 343.5 * br.RATE, every=5,
+                      model_cls=ReducedModel, leg_reduction=leg, disk_reduction=dsk)
+        out[name] = res | {"cpu_s": time.process_time() - c0}
+    return out | {"modes": (leg.num_modes, dsk.num_modes), "elements": (len(leg.elements), len(dsk.elements))}
+
+
+def accuracy(p_top: float, seconds: float, mode_tol: float, hyper_tol: float) -> None:
+    """A refined reduction against the cached full-order animations."""
+    red = _reduced_runs(p_top, seconds, mode_tol, hyper_tol)
+    rows = {}
+    for name in br.animations(seconds):
+        with np.load(_full_path(name, seconds, p_top)) as z:
+            ref = {"positions": z["positions"], "centre": z["centre"]} | json.loads(str(z["meta"]))
+        met = br.metrics(ref, red[name])
+        met.update(full_cpu_s=ref["cpu_s"], reduced_cpu_s=red[name]["cpu_s"],
+                   cpu_ratio=ref["cpu_s"] / red[name]["cpu_s"],
+                   full_unstable=ref["unstable"], reduced_unstable=bool(red[name]["unstable"]))
+        rows[name] = met
+        print(f"{name}: node error {met['rel_rms'] * 100:.2f}%, distance {met['distance_full_cm']:.3f} vs "
+              f"{met['distance_reduced_cm']:.3f} cm, CPU {ref['cpu_s']:.0f} vs {red[name]['cpu_s']:.1f} s "
+              f"({met['cpu_ratio']:.0f}x){' UNSTABLE' if met['reduced_unstable'] or met['full_unstable'] else ''}",
+              flush=True)
+    print(f"leg / disk modes {red['modes']}, elements {red['elements']}")
+    _record(f"accuracy_{seconds:g}s_p{p_top:g}_{mode_tol:g}_{hyper_tol:g}",
+            {"animations": rows, "modes": red["modes"], "elements": red["elements"], "load": os.getloadavg()[0]})
+
+
+def speed(p_top: float, seconds: float, mode_tol: float, hyper_tol: float) -> None:
+    """CPU of the steps, full vs reduced, back to back in this process, first ``seconds`` of each animation."""
+    leg, dsk = load_reductions(REFINED, mode_tol, hyper_tol, p_top)
+    rate, rows = p_top / 343.5 * br.RATE, {}
+    for name, (design, nreg, targets) in br.animations(6.0, p_top).items():
+        cpus = []
+        for args in ((), (leg, dsk)):
+            scene = crawler_scene(design, REFINED, SimParams(), *args)
+            scene.n_regulators = nreg
+            model = (ReducedModel if args else FullModel)(scene)
+            p, h = np.zeros(nreg), scene.params.dt
+            c0 = time.process_time()
+            for k in range(int(round(seconds / h))):
+                p = p + np.clip(np.asarray(targets(k * h)) - p, -rate * h, rate * h)
+                model.step(p)
+            cpus.append(time.process_time() - c0)
+        rows[name] = {"full_cpu_s": cpus[0], "reduced_cpu_s": cpus[1], "speedup": cpus[0] / cpus[1],
+                      "seconds": seconds, "load": os.getloadavg()[0]}
+        print(f"{name}: full {cpus[0]:.1f} s, reduced {cpus[1]:.2f} s CPU for {seconds:g} s -> "
+              f"{cpus[0] / cpus[1]:.0f}x (load {os.getloadavg()[0]:.2f})", flush=True)
+    _record(f"speed_{seconds:g}s_p{p_top:g}_{mode_tol:g}_{hyper_tol:g}", rows)
 
 
 def ramp(seconds: float = 1.5, p_top: float = 343.5) -> None:
@@ -79,10 +213,25 @@ def rig() -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--stage", choices=("cost", "ramp", "rig"), required=True)
+    ap.add_argument("--stage", choices=("cost", "ramp", "rig", "full", "snapshots", "accuracy", "speed"), required=True)
     ap.add_argument("--steps", type=int, default=40)
-    args = ap.parse_args()
-    {"cost": lambda: cost(args.steps), "ramp": ramp, "rig": rig}[args.stage]()
+    ap.add_argument("--p-top", type=float, default=None, help="sim kPa of real 90 kPa (ramp: 343.5; others: 240)")
+    ap.add_argument("--seconds", type=float, default=None, help="simulated s (ramp 1.5, full 6, speed 1)")
+    ap.add_argument("--only", default=None, help="full: one animation; snapshots: one design index")
+    ap.add_argument("--mode-tol", type=float, default=0.0032)
+    ap.add_argument("--hyper-tol", type=float, default=0.001)
+    a = ap.parse_args()
+    p_top = a.p_top if a.p_top is not None else (343.5 if a.stage == "ramp" else 240.0)
+    stages = {
+        "cost": lambda: cost(a.steps),
+        "ramp": lambda: ramp(a.seconds or 1.5, p_top),
+        "rig": rig,
+        "full": lambda: full(p_top, a.seconds or 6.0, a.only),
+        "snapshots": lambda: snapshots(p_top, None if a.only is None else int(a.only)),
+        "accuracy": lambda: accuracy(p_top, a.seconds or 6.0, a.mode_tol, a.hyper_tol),
+        "speed": lambda: speed(p_top, a.seconds or 1.0, a.mode_tol, a.hyper_tol),
+    }
+    stages[a.stage]()
 
 
 if __name__ == "__main__":

@@ -6,8 +6,9 @@ Usage: ``python -m coopt_soft_fem.build_reductions [--mode-tol 0.0032] [--hyper-
 instead (``accurate``: about 40 CPU-minutes of full-order snapshots the first time); ``--refine``
 reduces a finer leg mesh (``LegGeometry.refine``; 2: 7,776 tetrahedra, whose full-order snapshots
 cost about 15x the default mesh's). Snapshots are cached in the same folder
-(``snapshots_default.npz``, ``snapshots_gaits_<count>.npz``, tagged ``_r<R>`` for a refined mesh)
-and reused.
+(``snapshots_default.npz``, ``snapshots_gaits_<count>.npz``, tagged ``_r<R>`` for a refined mesh and
+``_p<P>`` for a ``--p-max`` other than 343.5) and reused. ``--p-max`` is the simulated pressure of real
+90 kPa in the simulator's ``pressure_map``; the snapshots' slew rates scale with it.
 """
 
 from __future__ import annotations
@@ -28,6 +29,8 @@ from coopt_soft_fem.reduction.build import (
     cache_dir,
     collect_gait_snapshots,
     collect_snapshots,
+    snapshot_rates,
+    snapshot_tag,
 )
 from coopt_soft_fem.reduction.presets import PRESETS, get_preset
 
@@ -60,9 +63,14 @@ def main(argv: list[str] | None = None) -> int:
     except CooptError as err:
         print(f"build_reductions: error: {err}", file=sys.stderr)
         return 2
-    tag = "" if geom.refine == 1 else f"_r{geom.refine}"
+    if not args.p_max > 0:
+        print(f"build_reductions: error: --p-max must be a positive simulated pressure (kPa); got {args.p_max!r}.",
+              file=sys.stderr)
+        return 2
+    tag = snapshot_tag(geom, args.p_max)
     t0 = time.time()
-    snaps = cached(cache_dir() / f"snapshots_default{tag}.npz", lambda: collect_snapshots(geom, args.p_max, 600.0))
+    snaps = cached(cache_dir() / f"snapshots_default{tag}.npz",
+                   lambda: collect_snapshots(geom, args.p_max, snapshot_rates(args.p_max)[0]))
     if preset is not None:
         gaits = None
         if preset.gait_snapshots:

@@ -260,6 +260,21 @@ def test_build_command_rejects_an_unknown_preset(capsys):
     assert "--preset 'acurate' is not a reduction preset. Did you mean 'accurate'?" in err and "Traceback" not in err
     assert main(["--refine", "0"]) == 2
     assert "'refine' must be an integer >= 1" in capsys.readouterr().err
+    assert main(["--p-max", "-5"]) == 2
+    assert "--p-max must be a positive simulated pressure (kPa); got -5.0" in capsys.readouterr().err
+
+
+def test_snapshot_recipe_scales_with_the_pressure_top():
+    """At the default top (343.5 sim kPa) the snapshot rates and file names are the shipped recipe's;
+    another top scales both rates and gets its own snapshot files (they were once shared)."""
+    from coopt_soft_fem.env import PressureMap
+
+    assert B.snapshot_rates(343.5) == (600.0, 150.0 * PressureMap().slope)
+    hyper, gait = B.snapshot_rates(240.0)
+    assert np.isclose(hyper, 600.0 * 240 / 343.5) and np.isclose(gait, 150.0 * PressureMap().slope * 240 / 343.5)
+    assert B.snapshot_tag(M.LegGeometry(), 343.5) == ""
+    assert B.snapshot_tag(M.LegGeometry(refine=2), 343.5) == "_r2"
+    assert B.snapshot_tag(M.LegGeometry(refine=2), 240.0) == "_r2_p240"
 
 
 def test_shipped_accurate_preset_loads():
@@ -375,6 +390,8 @@ def test_missing_reduction_names_the_command_that_builds_it(tmp_path, monkeypatc
         B.load_reductions(M.LegGeometry(refine=2))
     with pytest.raises(ConfigError, match=r"build_reductions --preset accurate --refine 2'"):
         B.load_reductions(M.LegGeometry(refine=2), preset=get_preset("accurate"))
+    with pytest.raises(ConfigError, match=r"--hyper-tol 0.001 --refine 2 --p-max 240'"):
+        B.load_reductions(M.LegGeometry(refine=2), p_max=240.0)
     with pytest.raises(ConfigError, match=r"for this geometry call .*build_reductions\(geom, ...\) from Python"):
         B.load_reductions(TINY)
 

@@ -38,6 +38,26 @@ SNAPSHOT_DESIGNS: list[tuple[tuple[int, ...], float]] = [
 ]
 
 
+# The hypercube snapshots' slew rate (simulator kPa/s) at the default pressure map's top, 343.5 sim kPa;
+# other tops scale it (a map proportional to the default one keeps the same time course).
+DEFAULT_P_MAX = 343.5
+HYPERCUBE_RATE = 600.0
+
+
+def snapshot_rates(p_max: float) -> tuple[float, float]:
+    """``(hypercube, gait)`` slew rates (simulator kPa/s) of the snapshot animations for a map whose
+    real 90 kPa is ``p_max`` sim kPa: the default recipe's 600 kPa/s and the regulators' real 150 kPa/s
+    through the default map, both scaled by ``p_max / 343.5``."""
+    k = p_max / DEFAULT_P_MAX
+    return HYPERCUBE_RATE * k, 150.0 * PressureMap().slope * k
+
+
+def snapshot_tag(geom: LegGeometry, p_max: float) -> str:
+    """Suffix of the snapshot cache files: ``_r<refine>`` for a refined leg, ``_p<p_max>`` for a
+    pressure top other than 343.5 (the default mesh at the default map has none)."""
+    return ("" if geom.refine == 1 else f"_r{geom.refine}") + ("" if p_max == DEFAULT_P_MAX else f"_p{p_max:g}")
+
+
 def cache_dir() -> Path:
     """Where reductions are written."""
     return Path(os.environ.get("COOPT_SOFT_FEM_CACHE", Path.home() / ".cache" / "coopt_soft_fem"))
@@ -75,13 +95,14 @@ def collect_snapshots(geom: LegGeometry, p_max: float, rate: float, params: SimP
     return {"leg": np.concatenate(legs), "disk": np.concatenate(disks)}
 
 
-def collect_gait_snapshots(geom: LegGeometry, p_on: float, count: int, rate: float = 150.0 * PressureMap().slope,
+def collect_gait_snapshots(geom: LegGeometry, p_on: float, count: int, rate: float | None = None,
                            seconds: float = 6.0, params: SimParams | None = None, every: int = 2,
                            log=print) -> dict[str, np.ndarray]:
     """Full-order snapshots of ``count`` random crawling gaits
     (:func:`~coopt_soft_fem.reduction.snapshots.random_gait_runs`), ``seconds`` each, with the
-    regulators' slew ``rate`` (simulator kPa/s; default: the real 150 kPa/s through the default
-    pressure map); leg snapshots in the slot-0 frame."""
+    regulators' slew ``rate`` (simulator kPa/s; default: :func:`snapshot_rates` of ``p_on``, the real
+    150 kPa/s through the default pressure map at ``p_on`` 343.5); leg snapshots in the slot-0 frame."""
+    rate = snapshot_rates(p_on)[1] if rate is None else rate
     legs, disks = [], []
     for design, n, targets in random_gait_runs(count, p_on):
         t0 = time.process_time()
@@ -123,11 +144,12 @@ def reduce_part(mesh, snapshots: np.ndarray, mode_tol: float, hyper_tol: float,
 
 
 def build_reductions(geom: LegGeometry = DEFAULT_LEG, mode_tol: float = 0.0032, hyper_tol: float = 0.001,
-                     p_max: float = 343.5, rate: float = 600.0, snapshots: dict | None = None,
+                     p_max: float = DEFAULT_P_MAX, rate: float | None = None, snapshots: dict | None = None,
                      log=print) -> tuple[PartReduction, PartReduction]:
-    """Build the leg and disk reductions and write them to the cache."""
+    """Build the leg and disk reductions and write them to the cache (hypercube snapshots at ``rate``,
+    default :func:`snapshot_rates`, unless ``snapshots`` are given)."""
     leg, dsk = crawler_meshes(geom)
-    snaps = snapshots or collect_snapshots(geom, p_max, rate, log=log)
+    snaps = snapshots or collect_snapshots(geom, p_max, snapshot_rates(p_max)[0] if rate is None else rate, log=log)
     red_leg = reduce_part(leg, snaps["leg"], mode_tol, hyper_tol)
     red_disk = reduce_part(dsk, snaps["disk"], mode_tol, hyper_tol)
     key = reduction_key(geom, mode_tol, hyper_tol, p_max)
@@ -139,7 +161,7 @@ def build_reductions(geom: LegGeometry = DEFAULT_LEG, mode_tol: float = 0.0032, 
     return red_leg, red_disk
 
 
-def build_preset(preset: ReductionPreset, geom: LegGeometry = DEFAULT_LEG, p_max: float = 343.5,
+def build_preset(preset: ReductionPreset, geom: LegGeometry = DEFAULT_LEG, p_max: float = DEFAULT_P_MAX,
                  snapshots: dict | None = None, gait_snapshots: dict | None = None,
                  log=print) -> tuple[PartReduction, PartReduction]:
     """Build the leg and disk reductions of a preset and write them to the cache.
@@ -153,7 +175,7 @@ def build_preset(preset: ReductionPreset, geom: LegGeometry = DEFAULT_LEG, p_max
             and the preset has any).
     """
     leg, dsk = crawler_meshes(geom)
-    snaps = snapshots or collect_snapshots(geom, p_max, 600.0, log=log)
+    snaps = snapshots or collect_snapshots(geom, p_max, snapshot_rates(p_max)[0], log=log)
     if preset.gait_snapshots:
         gaits = gait_snapshots or collect_gait_snapshots(geom, p_max, preset.gait_snapshots, log=log)
         snaps = {k: np.concatenate([snaps[k], gaits[k]]) for k in ("leg", "disk")}
@@ -170,7 +192,8 @@ def build_preset(preset: ReductionPreset, geom: LegGeometry = DEFAULT_LEG, p_max
 
 
 def load_reductions(geom: LegGeometry = DEFAULT_LEG, mode_tol: float = 0.0032, hyper_tol: float = 0.001,
-                    p_max: float = 343.5, preset: ReductionPreset | None = None) -> tuple[PartReduction, PartReduction]:
+                    p_max: float = DEFAULT_P_MAX,
+                    preset: ReductionPreset | None = None) -> tuple[PartReduction, PartReduction]:
     """Load cached (or packaged) leg and disk reductions (of ``preset`` if given, else of the tolerances).
 
     Raises:
@@ -185,7 +208,8 @@ def load_reductions(geom: LegGeometry = DEFAULT_LEG, mode_tol: float = 0.0032, h
             red[0].check_mesh(leg)
             red[1].check_mesh(dsk)
             return red[0], red[1]
-    refine = f" --refine {geom.refine}" if geom.refine != 1 else ""
+    refine = ((f" --refine {geom.refine}" if geom.refine != 1 else "")
+              + (f" --p-max {p_max:g}" if p_max != DEFAULT_P_MAX else ""))
     scale = "; a full-order step of a refine=2 mesh costs about 15x the default's" if geom.refine != 1 else ""
     other = ("" if replace(geom, refine=1) == DEFAULT_LEG else " (the command builds the default leg, refined or "
              "not; for this geometry call coopt_soft_fem.reduction.build.build_reductions(geom, ...) from Python)")

@@ -6,9 +6,10 @@ Usage:
     python bench/soft_fem/refined_mesh.py --stage rig
     python bench/soft_fem/refined_mesh.py --stage full --p-top 240 [--only NAME] [--seconds 6]
     python bench/soft_fem/refined_mesh.py --stage snapshots --p-top 240 [--only INDEX]
-    python -m coopt_soft_fem.build_reductions --refine 2 --p-max 240 [--mode-tol M --hyper-tol E]
-    python bench/soft_fem/refined_mesh.py --stage accuracy --p-top 240 [--mode-tol M --hyper-tol E]
-    python bench/soft_fem/refined_mesh.py --stage speed --p-top 240 [--mode-tol M --hyper-tol E] [--seconds 1]
+    python bench/soft_fem/refined_mesh.py --stage gait_snapshots --p-top 240 [--only INDEX]
+    python -m coopt_soft_fem.build_reductions --refine 2 --p-max 240 [--mode-tol M --hyper-tol E | --preset P]
+    python bench/soft_fem/refined_mesh.py --stage accuracy --p-top 240 [--mode-tol M --hyper-tol E | --preset P]
+    python bench/soft_fem/refined_mesh.py --stage speed --p-top 240 [... the same] [--seconds 1]
 
 ``cost``: CPU seconds per full-order step on the default and the refine=2 mesh, for the six-leg and
 the two-leg test animations (their first ``steps`` steps). ``ramp``: a leg clamped at its root, gravity
@@ -22,8 +23,9 @@ The refined leg holds up to about 250 sim kPa (session 12), so its reductions ar
 map scaled to ``--p-top`` (sim kPa of real 90 kPa, the default map times ``p_top / 343.5``):
 ``full`` runs the four test animations at full order (one file per animation in the cache, so they can
 run as separate processes: ``--only NAME``), ``snapshots`` the default recipe's hypercube snapshot
-designs (``--only INDEX`` for one; once all are there they are joined into the file
-``build_reductions --refine 2 --p-max P`` reuses), ``accuracy`` compares a built reduction with the full
+designs and ``gait_snapshots`` the accurate preset's random gaits (``--only INDEX`` for one; once all
+are there they are joined into the file ``build_reductions --refine 2 --p-max P [--preset accurate]``
+reuses), ``accuracy`` compares a built reduction with the full
 runs (relative RMS node error, 6-s crawl distance, CPU of the reduced runs against the full runs' own
 CPU), ``speed`` times full and reduced order back to back in one process on the first ``--seconds`` of
 each animation. Results: ``bench/soft_fem/results/refined_mesh.json``.
@@ -56,7 +58,8 @@ from coopt_soft_fem.reduction.build import (  # noqa: E402
     snapshot_rates,
     snapshot_tag,
 )
-from coopt_soft_fem.reduction.snapshots import animate, hypercube_schedule  # noqa: E402
+from coopt_soft_fem.reduction.presets import get_preset  # noqa: E402
+from coopt_soft_fem.reduction.snapshots import animate, hypercube_schedule, random_gait_runs  # noqa: E402
 
 
 def cost(steps: int) -> None:
@@ -102,18 +105,24 @@ def full(p_top: float, seconds: float, only: str | None) -> None:
         print(f"full {name}: {meta}", flush=True)
 
 
-def snapshots(p_top: float, only: int | None) -> None:
-    """The default recipe's hypercube snapshots on the refined leg, one file per design, then joined."""
-    rate = snapshot_rates(p_top)[0]
+def snapshots(p_top: float, only: int | None, gaits: int = 0) -> None:
+    """Snapshots on the refined leg, one file per animation, joined once all are there: the default
+    recipe's hypercube designs, or (``gaits`` > 0) the accurate recipe's ``gaits`` random crawling gaits."""
+    hyper_rate, gait_rate = snapshot_rates(p_top)
     tag = snapshot_tag(REFINED, p_top)
-    parts = [cache_dir() / f"snapshots_default{tag}_part{i}.npz" for i in range(len(SNAPSHOT_DESIGNS))]
-    for i, (design, hold) in enumerate(SNAPSHOT_DESIGNS):
+    if gaits:
+        name = f"snapshots_gaits_{gaits}{tag}"
+        runs = [(design, n, targets, 6.0, gait_rate) for design, n, targets in random_gait_runs(gaits, p_top)]
+    else:
+        name = f"snapshots_default{tag}"
+        runs = [(design, max(design), *hypercube_schedule(max(design), hold, p_top, hyper_rate), hyper_rate)
+                for design, hold in SNAPSHOT_DESIGNS]
+    parts = [cache_dir() / f"{name}_part{i}.npz" for i in range(len(runs))]
+    for i, (design, n, targets, duration, rate) in enumerate(runs):
         if (only is not None and i != only) or parts[i].exists():
             continue
-        n = max(design)
-        targets, duration = hypercube_schedule(n, hold, p_top, rate)
         c0 = time.process_time()
-        out = animate(design, n, targets, duration, REFINED, None, rate=rate, every=2)
+        out = animate(design, n, targets, duration, REFINED, SimParams(), rate=rate, every=2)
         parts[i].parent.mkdir(parents=True, exist_ok=True)
         np.savez_compressed(parts[i], leg=out["leg"], disk=out["disk"])
         print(f"snapshots of {design}: {len(out['disk'])} states, {time.process_time() - c0:.0f} s CPU"
@@ -121,12 +130,20 @@ def snapshots(p_top: float, only: int | None) -> None:
     if all(p.exists() for p in parts):
         loaded = [np.load(p) for p in parts]
         joined = {k: np.concatenate([z[k] for z in loaded]) for k in ("leg", "disk")}
-        np.savez_compressed(cache_dir() / f"snapshots_default{tag}.npz", **joined)
-        print(f"joined into {cache_dir() / f'snapshots_default{tag}.npz'}: {len(joined['disk'])} disk states")
+        np.savez_compressed(cache_dir() / f"{name}.npz", **joined)
+        print(f"joined into {cache_dir() / f'{name}.npz'}: {len(joined['disk'])} disk states")
 
 
-def _reduced_runs(p_top: float, seconds: float, mode_tol: float, hyper_tol: float) -> dict:
-    leg, dsk = load_reductions(REFINED, mode_tol, hyper_tol, p_top)
+def _reductions(p_top: float, mode_tol: float, hyper_tol: float, preset: str | None):
+    return load_reductions(REFINED, mode_tol, hyper_tol, p_top, get_preset(preset) if preset else None)
+
+
+def _label(p_top: float, mode_tol: float, hyper_tol: float, preset: str | None) -> str:
+    return f"p{p_top:g}_" + (preset if preset else f"{mode_tol:g}_{hyper_tol:g}")
+
+
+def _reduced_runs(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, preset: str | None) -> dict:
+    leg, dsk = _reductions(p_top, mode_tol, hyper_tol, preset)
     out = {}
     for name, (design, nreg, targets) in br.animations(seconds, p_top).items():
         c0 = time.process_time()
@@ -136,9 +153,9 @@ def _reduced_runs(p_top: float, seconds: float, mode_tol: float, hyper_tol: floa
     return out | {"modes": (leg.num_modes, dsk.num_modes), "elements": (len(leg.elements), len(dsk.elements))}
 
 
-def accuracy(p_top: float, seconds: float, mode_tol: float, hyper_tol: float) -> None:
+def accuracy(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, preset: str | None) -> None:
     """A refined reduction against the cached full-order animations."""
-    red = _reduced_runs(p_top, seconds, mode_tol, hyper_tol)
+    red = _reduced_runs(p_top, seconds, mode_tol, hyper_tol, preset)
     rows = {}
     for name in br.animations(seconds):
         with np.load(_full_path(name, seconds, p_top)) as z:
@@ -153,13 +170,13 @@ def accuracy(p_top: float, seconds: float, mode_tol: float, hyper_tol: float) ->
               f"({met['cpu_ratio']:.0f}x){' UNSTABLE' if met['reduced_unstable'] or met['full_unstable'] else ''}",
               flush=True)
     print(f"leg / disk modes {red['modes']}, elements {red['elements']}")
-    _record(f"accuracy_{seconds:g}s_p{p_top:g}_{mode_tol:g}_{hyper_tol:g}",
+    _record(f"accuracy_{seconds:g}s_{_label(p_top, mode_tol, hyper_tol, preset)}",
             {"animations": rows, "modes": red["modes"], "elements": red["elements"], "load": os.getloadavg()[0]})
 
 
-def speed(p_top: float, seconds: float, mode_tol: float, hyper_tol: float) -> None:
+def speed(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, preset: str | None) -> None:
     """CPU of the steps, full vs reduced, back to back in this process, first ``seconds`` of each animation."""
-    leg, dsk = load_reductions(REFINED, mode_tol, hyper_tol, p_top)
+    leg, dsk = _reductions(p_top, mode_tol, hyper_tol, preset)
     rate, rows = p_top / 343.5 * br.RATE, {}
     for name, (design, nreg, targets) in br.animations(6.0, p_top).items():
         cpus = []
@@ -177,24 +194,29 @@ def speed(p_top: float, seconds: float, mode_tol: float, hyper_tol: float) -> No
                       "seconds": seconds, "load": os.getloadavg()[0]}
         print(f"{name}: full {cpus[0]:.1f} s, reduced {cpus[1]:.2f} s CPU for {seconds:g} s -> "
               f"{cpus[0] / cpus[1]:.0f}x (load {os.getloadavg()[0]:.2f})", flush=True)
-    _record(f"speed_{seconds:g}s_p{p_top:g}_{mode_tol:g}_{hyper_tol:g}", rows)
+    _record(f"speed_{seconds:g}s_{_label(p_top, mode_tol, hyper_tol, preset)}", rows)
 
 
 def ramp(seconds: float = 1.5, p_top: float = 343.5) -> None:
+    """A clamped leg on each mesh, pressure ramped at the rate limit to ``p_top`` and held: tip
+    deflection and the smallest element volume (relative to rest) along the way, or where it is flagged."""
     h = SimParams().dt
     for refine in (1, 2):
         leg = pneunet_leg(LegGeometry(refine=refine))
         lifted = leg.transformed(np.eye(3), (0.0, 0.0, 50.0))
         model = FullModel(Scene([Part(lifted, regulator=0, fixed=leg.node_sets["root"])], params=SimParams()))
         tip, p, c0 = leg.node_sets["tip"], 0.0, time.process_time()
+        vol0 = model._signed_volumes(model.x)
         for k in range(int(round(seconds / h))):
             p = min(p_top, p + br.RATE * h)
             if not model.step(np.array([p])):
                 print(f"refine {refine}: flagged at t = {model.time:.2f} s, p = {p:.1f}: {model.reason}")
                 break
-            if k % 15 == 0:
+            if k % 15 == 0 or k == int(round(seconds / h)) - 1:
                 dz = model.x[tip, 2].mean() - lifted.nodes[tip, 2].mean()
-                print(f"refine {refine}: t = {k * h:.2f} s, p = {p:6.1f} sim kPa, tip dz = {dz:7.2f} mm", flush=True)
+                vol = float(np.min(model._signed_volumes(model.x) / vol0))
+                print(f"refine {refine}: t = {(k + 1) * h:.2f} s, p = {p:6.1f} sim kPa, tip dz = {dz:7.2f} mm, "
+                      f"smallest element volume {vol:.3f} of rest", flush=True)
         print(f"refine {refine}: {time.process_time() - c0:.1f} s CPU")
 
 
@@ -213,25 +235,29 @@ def rig() -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--stage", choices=("cost", "ramp", "rig", "full", "snapshots", "accuracy", "speed"), required=True)
+    stages = ("cost", "ramp", "rig", "full", "snapshots", "gait_snapshots", "accuracy", "speed")
+    ap.add_argument("--stage", choices=stages, required=True)
     ap.add_argument("--steps", type=int, default=40)
     ap.add_argument("--p-top", type=float, default=None, help="sim kPa of real 90 kPa (ramp: 343.5; others: 240)")
     ap.add_argument("--seconds", type=float, default=None, help="simulated s (ramp 1.5, full 6, speed 1)")
     ap.add_argument("--only", default=None, help="full: one animation; snapshots: one design index")
     ap.add_argument("--mode-tol", type=float, default=0.0032)
     ap.add_argument("--hyper-tol", type=float, default=0.001)
+    ap.add_argument("--preset", default=None, help="accuracy/speed: a reduction preset instead of the tolerances")
     a = ap.parse_args()
     p_top = a.p_top if a.p_top is not None else (343.5 if a.stage == "ramp" else 240.0)
-    stages = {
+    run = {
         "cost": lambda: cost(a.steps),
         "ramp": lambda: ramp(a.seconds or 1.5, p_top),
         "rig": rig,
         "full": lambda: full(p_top, a.seconds or 6.0, a.only),
         "snapshots": lambda: snapshots(p_top, None if a.only is None else int(a.only)),
-        "accuracy": lambda: accuracy(p_top, a.seconds or 6.0, a.mode_tol, a.hyper_tol),
-        "speed": lambda: speed(p_top, a.seconds or 1.0, a.mode_tol, a.hyper_tol),
+        "gait_snapshots": lambda: snapshots(p_top, None if a.only is None else int(a.only),
+                                            get_preset("accurate").gait_snapshots),
+        "accuracy": lambda: accuracy(p_top, a.seconds or 6.0, a.mode_tol, a.hyper_tol, a.preset),
+        "speed": lambda: speed(p_top, a.seconds or 1.0, a.mode_tol, a.hyper_tol, a.preset),
     }
-    stages[a.stage]()
+    run[a.stage]()
 
 
 if __name__ == "__main__":

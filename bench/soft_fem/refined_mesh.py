@@ -174,11 +174,15 @@ def accuracy(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, pr
             {"animations": rows, "modes": red["modes"], "elements": red["elements"], "load": os.getloadavg()[0]})
 
 
-def speed(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, preset: str | None) -> None:
-    """CPU of the steps, full vs reduced, back to back in this process, first ``seconds`` of each animation."""
+def speed(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, preset: str | None,
+          only: str | None = None) -> None:
+    """CPU of the steps, full vs reduced, back to back in this process, first ``seconds`` of each animation
+    (or of ``only``)."""
     leg, dsk = _reductions(p_top, mode_tol, hyper_tol, preset)
     rate, rows = p_top / 343.5 * br.RATE, {}
     for name, (design, nreg, targets) in br.animations(6.0, p_top).items():
+        if only and name != only:
+            continue
         cpus = []
         for args in ((), (leg, dsk)):
             scene = crawler_scene(design, REFINED, SimParams(), *args)
@@ -194,7 +198,8 @@ def speed(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, prese
                       "seconds": seconds, "load": os.getloadavg()[0]}
         print(f"{name}: full {cpus[0]:.1f} s, reduced {cpus[1]:.2f} s CPU for {seconds:g} s -> "
               f"{cpus[0] / cpus[1]:.0f}x (load {os.getloadavg()[0]:.2f})", flush=True)
-    _record(f"speed_{seconds:g}s_{_label(p_top, mode_tol, hyper_tol, preset)}", rows)
+    key = f"speed_{seconds:g}s_{_label(p_top, mode_tol, hyper_tol, preset)}"
+    _record(key, (json.loads(RESULTS.read_text()).get(key, {}) if RESULTS.exists() else {}) | rows)
 
 
 def ramp(seconds: float = 1.5, p_top: float = 343.5) -> None:
@@ -240,7 +245,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=40)
     ap.add_argument("--p-top", type=float, default=None, help="sim kPa of real 90 kPa (ramp: 343.5; others: 240)")
     ap.add_argument("--seconds", type=float, default=None, help="simulated s (ramp 1.5, full 6, speed 1)")
-    ap.add_argument("--only", default=None, help="full: one animation; snapshots: one design index")
+    ap.add_argument("--only", default=None, help="full/speed: one animation; snapshots: one design index")
     ap.add_argument("--mode-tol", type=float, default=0.0032)
     ap.add_argument("--hyper-tol", type=float, default=0.001)
     ap.add_argument("--preset", default=None, help="accuracy/speed: a reduction preset instead of the tolerances")
@@ -255,7 +260,7 @@ def main() -> None:
         "gait_snapshots": lambda: snapshots(p_top, None if a.only is None else int(a.only),
                                             get_preset("accurate").gait_snapshots),
         "accuracy": lambda: accuracy(p_top, a.seconds or 6.0, a.mode_tol, a.hyper_tol, a.preset),
-        "speed": lambda: speed(p_top, a.seconds or 1.0, a.mode_tol, a.hyper_tol, a.preset),
+        "speed": lambda: speed(p_top, a.seconds or 1.0, a.mode_tol, a.hyper_tol, a.preset, a.only),
     }
     run[a.stage]()
 

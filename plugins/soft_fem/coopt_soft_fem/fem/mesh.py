@@ -276,8 +276,10 @@ class LegGeometry:
         refine: Cells per feature interval along each axis: 1 is the default mesh (972 tetrahedra),
             2 splits every cell into 8 (7,776 tetrahedra, about the thesis's 8,473). A finer mesh
             costs full order more and a reduced model (once reduced: its reductions are keyed by the
-            mesh) about the same. At 2 the leg inverts elements above about 315 sim kPa, below the
-            default pressure map's top (343.5), so it is not yet a drop-in crawler leg.
+            mesh) about the same. At 2 the leg holds up to about 250 sim kPa (clamped and held at 240:
+            tip 49 mm down, smallest element at 0.67 of its rest volume; at 260: 0.40; at 280 an
+            element of a partition inverts after 1.4 s), below the default pressure map's top (343.5),
+            so a refined crawler needs a map whose real 90 kPa is at most about 250 sim kPa.
     """
 
     n_chambers: int = 6

@@ -65,14 +65,15 @@ def cache_dir() -> Path:
 
 def reduction_key(geom: LegGeometry, mode_tol: float, hyper_tol: float, p_max: float,
                   preset: ReductionPreset | None = None) -> str:
-    """Cache key: mesh hashes, tolerances (or the preset's recipe), snapshot recipe."""
+    """Cache key: mesh hashes, tolerances (or the preset's recipe), snapshot recipe, and the top
+    pressure (rounded to 1e-6 kPa: the simulator computes it from its pressure map in floating point)."""
     leg, dsk = crawler_meshes(geom)
     recipe: dict = {"mode_tol": mode_tol, "hyper_tol": hyper_tol}
     if preset is not None:  # the recipe, not its description
         recipe = {"preset": preset.name, "leg_recipe": asdict(preset.leg), "disk_recipe": asdict(preset.disk),
                   "gait_snapshots": preset.gait_snapshots}
     blob = json.dumps({"leg": leg.key(), "disk": dsk.key(), **recipe,
-                       "p_max": p_max, "recipe": RECIPE_VERSION, "designs": SNAPSHOT_DESIGNS})
+                       "p_max": round(p_max, 6), "recipe": RECIPE_VERSION, "designs": SNAPSHOT_DESIGNS})
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 

@@ -89,19 +89,52 @@ def _full_path(name: str, seconds: float, p_top: float) -> Path:
     return cache_dir() / f"refined_full_{seconds:g}s{snapshot_tag(REFINED, p_top)}_{name}.npz"
 
 
+def _resumable_full_run(design, nreg: int, targets, seconds: float, rate: float, checkpoint: Path,
+                        every: int = 5, checkpoint_every: int = 100) -> dict:
+    """:func:`animate` at full order on the refined mesh, checkpointed every ``checkpoint_every`` steps
+    to ``checkpoint`` (state, rate-limited pressures, recorded frames, CPU so far) and resumed from it,
+    so that a run of hours survives the end of a session. Same steps and records as :func:`animate`."""
+    scene = crawler_scene(design, REFINED, SimParams())
+    scene.n_regulators = nreg
+    model = FullModel(scene)
+    h, steps = scene.params.dt, int(round(seconds / scene.params.dt))
+    start, p, pos, centre, cpu_before = 0, np.zeros(nreg), [], [], 0.0
+    if checkpoint.exists():
+        with np.load(checkpoint) as z:
+            start, p, cpu_before = int(z["step"]), z["p"].copy(), float(z["cpu_s"])
+            model.x, model.v, model.time = z["x"].copy(), z["v"].copy(), float(z["time"])
+            pos, centre = list(z["positions"]), list(z["centre"])
+        print(f"  resuming {checkpoint.name} at step {start} of {steps}", flush=True)
+    c0 = time.process_time()
+    for k in range(start, steps):
+        p = p + np.clip(np.asarray(targets(k * h), dtype=float) - p, -rate * h, rate * h)
+        if not model.step(p):
+            break
+        if (k + 1) % every == 0:
+            pos.append(model.positions().copy())
+            centre.append(model.centre(0))
+        if (k + 1) % checkpoint_every == 0 and k + 1 < steps:
+            tmp = checkpoint.with_suffix(".tmp.npz")
+            np.savez(tmp, step=k + 1, p=p, x=model.x, v=model.v, time=model.time,
+                     cpu_s=cpu_before + time.process_time() - c0, positions=np.asarray(pos), centre=np.asarray(centre))
+            os.replace(tmp, checkpoint)
+    return {"positions": np.asarray(pos), "centre": np.asarray(centre), "unstable": model.unstable,
+            "reason": model.reason, "cpu_s": cpu_before + time.process_time() - c0}
+
+
 def full(p_top: float, seconds: float, only: str | None) -> None:
-    """Full-order test animations of the refined crawler at the scaled map (cached, one file each)."""
+    """Full-order test animations of the refined crawler at the scaled map (cached, one file each;
+    checkpointed, so an interrupted run resumes where it stopped)."""
     k = p_top / 343.5
     for name, (design, nreg, targets) in br.animations(seconds, p_top).items():
         path = _full_path(name, seconds, p_top)
         if (only and name != only) or path.exists():
             continue
-        c0 = time.process_time()
-        res = animate(design, nreg, targets, seconds, REFINED, SimParams(), rate=k * br.RATE, every=5)
-        meta = {"cpu_s": time.process_time() - c0, "unstable": bool(res["unstable"]),
-                "reason": res["model"].reason if res["unstable"] else ""}
+        res = _resumable_full_run(design, nreg, targets, seconds, k * br.RATE, path.with_suffix(".checkpoint.npz"))
+        meta = {"cpu_s": res["cpu_s"], "unstable": bool(res["unstable"]), "reason": res["reason"]}
         path.parent.mkdir(parents=True, exist_ok=True)
         np.savez_compressed(path, positions=res["positions"], centre=res["centre"], meta=np.array(json.dumps(meta)))
+        path.with_suffix(".checkpoint.npz").unlink(missing_ok=True)
         print(f"full {name}: {meta}", flush=True)
 
 

@@ -17,7 +17,9 @@ pressure_map: {real: [10.0, 90.0], sim: [29.5, 343.5]}
 tangent_every: 1
 # Element rows in single precision for reduced bases (1.4x faster; auto | single | double).
 row_precision: auto
-# LegGeometry overrides, e.g. +sim.leg.refine=2 (a finer mesh: 7,776 tets per leg; build its reduction first).
+# LegGeometry overrides, e.g. +sim.leg.refine=2 (a finer mesh: 7,776 tets per leg; it holds only up to about
+# 250 sim kPa, so pair it with sim.pressure_map={real: [10, 90], sim: [20.61, 240]} and build its reduction
+# first: python -m coopt_soft_fem.build_reductions --refine 2 --p-max 240).
 leg: {}
 # Processes stepping a batch of designs (null: the free cores; one 20-s 6-leg episode costs ~3.5-6 s of CPU).
 workers: "${by_budget:{smoke: 1, default: null, paper: null}}"

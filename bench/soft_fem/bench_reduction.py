@@ -190,8 +190,10 @@ def profile_episode(top: int = 12) -> dict:
     return {"cpu_s": cpu, "own_time_share": shares, "load": os.getloadavg()[0]}
 
 
-def _step_cpu(model, nreg: int, targets, seconds: float, reps: int = 1) -> float:
-    """CPU seconds of stepping ``model`` through an animation (construction excluded)."""
+def _step_cpu(model, nreg: int, targets, seconds: float, reps: int = 1, rate: float | None = None) -> float:
+    """CPU seconds of stepping ``model`` through an animation (construction excluded), its pressures
+    slewed at ``rate`` (simulator kPa/s; default ``RATE``)."""
+    rate = RATE if rate is None else rate
     h = model.scene.params.dt
     total = 0.0
     for _ in range(reps):
@@ -199,7 +201,7 @@ def _step_cpu(model, nreg: int, targets, seconds: float, reps: int = 1) -> float
         p = np.zeros(nreg)
         c0 = time.process_time()
         for k in range(int(round(seconds / h))):
-            p = p + np.clip(np.asarray(targets(k * h)) - p, -RATE * h, RATE * h)
+            p = p + np.clip(np.asarray(targets(k * h)) - p, -rate * h, rate * h)
             model.step(p)
         total += time.process_time() - c0
     return total / reps

@@ -220,13 +220,7 @@ def speed(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, prese
         for args in ((), (leg, dsk)):
             scene = crawler_scene(design, REFINED, SimParams(), *args)
             scene.n_regulators = nreg
-            model = (ReducedModel if args else FullModel)(scene)
-            p, h = np.zeros(nreg), scene.params.dt
-            c0 = time.process_time()
-            for k in range(int(round(seconds / h))):
-                p = p + np.clip(np.asarray(targets(k * h)) - p, -rate * h, rate * h)
-                model.step(p)
-            cpus.append(time.process_time() - c0)
+            cpus.append(br._step_cpu((ReducedModel if args else FullModel)(scene), nreg, targets, seconds, rate=rate))
         rows[name] = {"full_cpu_s": cpus[0], "reduced_cpu_s": cpus[1], "speedup": cpus[0] / cpus[1],
                       "seconds": seconds, "load": os.getloadavg()[0]}
         print(f"{name}: full {cpus[0]:.1f} s, reduced {cpus[1]:.2f} s CPU for {seconds:g} s -> "

@@ -24,6 +24,7 @@ import numpy as np
 from coopt_core.errors import CooptError
 from coopt_soft_fem.fem.mesh import LegGeometry
 from coopt_soft_fem.reduction.build import (
+    DEFAULT_P_MAX,
     build_preset,
     build_reductions,
     cache_dir,
@@ -52,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--mode-tol", type=float, default=0.0032)
     ap.add_argument("--hyper-tol", type=float, default=0.001)
-    ap.add_argument("--p-max", type=float, default=343.5, help="simulated pressure of the 'on' state (kPa)")
+    ap.add_argument("--p-max", type=float, default=DEFAULT_P_MAX, help="simulated pressure of the 'on' state (kPa)")
     ap.add_argument("--grid", action="store_true", help="also build the 3x3 grid of the thesis's figure 5.8")
     ap.add_argument("--preset", default=None, help=f"build a named recipe instead: {', '.join(PRESETS)}")
     ap.add_argument("--refine", type=int, default=1, help="leg mesh refinement (LegGeometry.refine)")

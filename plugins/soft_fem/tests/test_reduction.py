@@ -116,7 +116,7 @@ def test_single_precision_rows_track_double_precision(tiny_snapshots):
     for floor_z, tol in ((-1000.0, 1e-7), (0.0, 1e-4)):
         prm = [SimParams(contact=ContactParams(floor_z=floor_z), row_precision=rp) for rp in ("auto", "double")]
         models = [ReducedModel(crawler_scene(design, TINY, pr, red, red_disk)) for pr in prm]
-        assert models[0].groups[1].P.dtype == np.float32 and models[1].groups[1].P.dtype == np.float64
+        assert models[0].groups[1].dtype == np.float32 and models[1].groups[1].dtype == np.float64
         rest = models[1].positions()
         for k in range(40):
             p = np.array([300.0 * min(1.0, k / 10), 100.0, 0.0])
@@ -124,7 +124,7 @@ def test_single_precision_rows_track_double_precision(tiny_snapshots):
         scale = np.abs(models[1].positions() - rest).max()
         assert scale > 1.0
         assert np.abs(models[0].positions() - models[1].positions()).max() < tol * scale
-    assert ReducedModel(_identity_scene(design, SimParams())).groups[1].P.dtype == np.float64
+    assert ReducedModel(_identity_scene(design, SimParams())).groups[1].dtype == np.float64
     with pytest.raises(ConfigError, match="row_precision 'half'.*auto, single, double"):
         ReducedModel(_identity_scene(design, SimParams(row_precision="half")))
 
@@ -319,20 +319,26 @@ def test_random_gait_runs_avoid_the_test_layouts():
         assert p.shape == (61, n) and p.min() >= 0 and p.max() <= 300.0 and p.max() > 250.0
 
 
+@pytest.mark.parametrize("edges", [False, True], ids=["precomputed-rows", "rows-from-edges"])
 @pytest.mark.parametrize("design", [(1, 0, 0, 2, 0, 0, 0, 0), (1, 0, 2, 0, 1, 0, 2, 0)])
-def test_reduced_kernels_match_element_projection(tiny_snapshots, design):
-    """Precomputed frame-linear element rows and quadratic pressure terms: forces equal the
+def test_reduced_kernels_match_element_projection(tiny_snapshots, design, edges, monkeypatch):
+    """Frame-linear element rows (precomputed, or from edge differences as for large reductions)
+    and quadratic pressure terms (the upper triangles of the symmetric tensor): forces equal the
     weighted projection of the element forces, the tangent matches finite differences (2 and 4
     legs, double-precision rows)."""
+    from coopt_soft_fem.fem import reduced as R
     from coopt_soft_fem.fem.elements import elastic_forces
     from coopt_soft_fem.fem.pressure import pressure_forces
     from coopt_soft_fem.reduction.ecsw import mesh_elements
 
+    if edges:
+        monkeypatch.setattr(R, "EDGE_ROWS_MIN_BYTES", 0)
     leg, dsk = crawler_meshes(TINY)
     red = B.reduce_part(leg, tiny_snapshots["leg"], 1e-4, 0.01)
     model = ReducedModel(crawler_scene(design, TINY, SimParams(row_precision="double"), red,
                                        PartReduction.identity(dsk)))
     grp = model.groups[1]
+    assert (grp.E is not None) == edges and (grp.P is None) == edges
     rng = np.random.default_rng(3)
     q = rng.normal(size=(grp.G, grp.m)) * 2.0
     p = np.array([250.0, 80.0, 120.0, 40.0])[: grp.G]

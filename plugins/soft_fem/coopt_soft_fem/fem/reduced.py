@@ -19,9 +19,10 @@ and pressure forces are refreshed every ``params.tangent_every`` steps. The loop
 call-overhead-bound pieces (edge frames, floor contact, friction terms, the arrow solve of small leg
 blocks) are numba-compiled kernels; from :data:`LARGE_BLOCK_MODES` modes on, the leg blocks are
 solved by batched LAPACK and the friction terms are one BLAS product. The precomputed element rows
-take ``66 m`` floats per sampled element (``m`` modes), in single precision for reduced bases by
-default (``SimParams.row_precision``; the pressure tensor too): trivial for real reductions, large
-for :meth:`PartReduction.identity` of a big mesh.
+take ``66 m`` floats per sampled element (``m`` modes; ``15 m`` where they come from edge
+differences, :func:`rows_from_edges`), in single precision for reduced bases by default
+(``SimParams.row_precision``; the pressure tensor too, ``m^2 (m + 1) / 2`` floats): trivial for real
+reductions, large for :meth:`PartReduction.identity` of a big mesh.
 """
 
 from __future__ import annotations
@@ -88,6 +89,23 @@ def _pressure_terms(red, faces: np.ndarray, phi_c: np.ndarray, rest_c: np.ndarra
     k1 = np.stack([term(phi_c[:, :, j]) for j in range(m)]).reshape(m, m * m)
     _PRESSURE_TERMS[key] = (red, f0, k0, k1)
     return f0, k0, k1
+
+
+@numba.njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _symmetric_from_upper(base: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """``base + S_g`` for each row ``g`` of ``upper (G, m (m + 1) / 2)``, the upper triangle (row by row)
+    of a symmetric ``S_g (m, m)``; ``base (m, m)`` symmetric. Returns ``(G, m, m)`` doubles; compiled."""
+    G, m = upper.shape[0], base.shape[0]
+    out = np.empty((G, m, m))
+    for g in range(G):
+        c = 0
+        for i in range(m):
+            for j in range(i, m):
+                x = base[i, j] + upper[g, c]
+                out[g, i, j] = x
+                out[g, j, i] = x
+                c += 1
+    return out
 
 
 @numba.njit(cache=True, error_model="numpy", fastmath=_FAST)
@@ -186,6 +204,20 @@ def _arrow_solve(dblk: np.ndarray, lblk: np.ndarray, rhs_d: np.ndarray, rhs_l: n
                 t += ys[g, i, c] * w[c, 0]
             xl[g, i] = ys[g, i, r] - t
     return xd[:, 0].copy(), xl
+
+
+# Element rows from edge differences (two products, 1/6 of the precomputed data) beat the precomputed
+# rows (one product) once those no longer stay in cache, for fewer than 6 parts (measured, one core,
+# float32: 162 modes / 613 elements, 21.6 MB: 1 part 1.02 vs 0.53 ms, 2 parts 2.34 vs 1.32, 3 parts
+# 2.99 vs 1.94, 6 parts 3.92 vs 3.92; 64 modes / 260 elements, 3.6 MB: 2 parts 0.21 vs 0.26)
+EDGE_ROWS_MIN_BYTES = 8_000_000
+EDGE_ROWS_MAX_PARTS = 4
+
+
+def rows_from_edges(parts: int, elements: int, modes: int, itemsize: int) -> bool:
+    """Whether a group of ``parts`` parts forms its element rows from edge differences (else from
+    ``elements x 54 (modes + 1)`` precomputed rows of ``itemsize`` bytes)."""
+    return parts <= EDGE_ROWS_MAX_PARTS and elements * 54 * (modes + 1) * itemsize > EDGE_ROWS_MIN_BYTES
 
 
 # Modes from which batched LAPACK / BLAS beat the compiled loops (measured, 6 legs, one core): of
@@ -379,10 +411,12 @@ class _Group:
         remap = -np.ones(mesh.num_nodes, dtype=np.int64)
         remap[cn] = np.arange(cn.size)
         self.has_pressure = len(faces) > 0
-        if self.has_pressure:  # (m, m^2) tensors: skipped for parts without chambers (the disk)
+        if self.has_pressure:  # (m, m^2)-sized tensors: skipped for parts without chambers (the disk)
             self.fp0, self.kp0, kp1 = _pressure_terms(red, remap[faces], phi[cn], mesh.nodes[cn])
-            # in the rows' precision: streaming this m^3 tensor is the memory-bound part of the force
-            self.kp1 = kp1.astype(self.dtype)
+            # each slice of K1 is symmetric (a volume's third derivatives), so only its upper triangle
+            # is kept, in the rows' precision: streaming this tensor is the memory-bound part of the force
+            upper = np.triu_indices(m)
+            self.kp1 = np.ascontiguousarray(kp1.reshape(m, m, m)[:, upper[0], upper[1]], dtype=self.dtype)
         sn = mesh.node_sets.get("contact", np.zeros(0, dtype=np.int64))
         self.n_contact = len(sn)
         phi_s = np.einsum("gij,njm->gnim", self.rot, phi[sn])  # world-rotated contact rows
@@ -408,7 +442,10 @@ class _Group:
         kept is the product ``P_e[(c, i), (r, mode)]`` of ``S'_e`` and ``[Phi_e | X_e]`` (one
         ``(G, 9) x (9, 6 (m + 1))`` product per element for all parts of the group). It is formed in
         double precision, where ``S'_e`` cancels the translations (the absolute rest coordinates and
-        the translation modes), so single-precision rows lose nothing to cancellation.
+        the translation modes), so single-precision rows lose nothing to cancellation. Where those
+        products would be large (:func:`rows_from_edges`), what is kept instead is ``S'_e`` of nodes
+        1-3 and the edge differences ``[Phi_e | X_e]_a - [Phi_e | X_e]_0`` (formed in double precision,
+        which cancels the translations the same way): two smaller products per step, 1/6 of the data.
         """
         el = np.asarray(red.elements)
         tets = mesh.tets[el]
@@ -423,8 +460,16 @@ class _Group:
         phi_e = phi[tets]  # (ns, 4, 3, m)
         sf = np.einsum("e,eakr,ekc->erac", sw, s4, base.rest_frame)  # S'[e, r, a, c]
         rows = np.concatenate([phi_e, rest_e[..., None]], axis=3)  # (e, a, i, mode | rest)
-        self.P = np.ascontiguousarray(np.einsum("erac,eaim->ecirm", sf, rows).reshape(ns, 9, 6 * (m + 1)),
-                                      dtype=self.dtype)
+        self.P = self.S_edges = self.E = None
+        if rows_from_edges(self.G, ns, m, np.dtype(self.dtype).itemsize):
+            # S' annihilates translations (sum_a S'[e, r, a, c] = 0), so node a's rows enter as the
+            # edge differences to node 0: Q_e = T'_e (6 x 9) E_e, T'_e linear in F from S'[e, r, 1:, c]
+            self.S_edges = np.ascontiguousarray(sf[:, :, 1:, :], dtype=self.dtype)  # (e, r, edge, c)
+            self.E = np.ascontiguousarray((rows[:, 1:] - rows[:, :1]).reshape(ns, 9, m + 1), dtype=self.dtype)
+            self._tbuf = np.empty((ns, self.G, 18, 3), dtype=self.dtype)
+        else:
+            self.P = np.ascontiguousarray(np.einsum("erac,eaim->ecirm", sf, rows).reshape(ns, 9, 6 * (m + 1)),
+                                          dtype=self.dtype)
         self.SX = np.einsum("e,eakr,eak->er", sw, s4, rest_e).astype(self.dtype)
         edges = np.empty((m + 1, ns, 2, 3))  # (mode | rest, element, edge, component)
         edges[:m] = (phi_e[:, 1:3] - phi_e[:, :1]).transpose(3, 0, 1, 2)
@@ -469,8 +514,13 @@ class _Group:
         if frames is None:
             frames = self.frames(q)  # also sets q_aug
         # [Q | c] rows straight into the (G, ns, 6, m + 1) layout: one (6 ns, m + 1) matrix per part
-        np.matmul(frames.reshape(G, ns, 9).transpose(1, 0, 2).astype(self.dtype, copy=False), self.P,
-                  out=self._qbuf.reshape(G, ns, -1).transpose(1, 0, 2))
+        if self.E is None:
+            np.matmul(frames.reshape(G, ns, 9).transpose(1, 0, 2).astype(self.dtype, copy=False), self.P,
+                      out=self._qbuf.reshape(G, ns, -1).transpose(1, 0, 2))
+        else:
+            np.matmul(self.S_edges.reshape(ns, 1, 18, 3), frames.transpose(1, 0, 2, 3).astype(self.dtype, copy=False),
+                      out=self._tbuf)
+            np.matmul(self._tbuf.reshape(ns, G, 6, 9), self.E[:, None], out=self._qbuf.transpose(1, 0, 2, 3))
         self._qbuf[..., m] -= self.SX
         qc = self._qbuf.reshape(G, ns * 6, m + 1)
         qa = self.q_aug.astype(self.dtype)[:, :, None]  # (G, m + 1, 1): [q | 1]
@@ -480,7 +530,7 @@ class _Group:
             self.kel = np.matmul(qc[:, :, :m].transpose(0, 2, 1), qc[:, :, :m]).astype(float)  # Q^T Q
         kp = None
         if self.has_pressure:
-            know = self.kp0[None] + (q.astype(self.dtype) @ self.kp1).reshape(G, m, m)
+            know = _symmetric_from_upper(self.kp0, q.astype(self.dtype) @ self.kp1)  # K0 + (q @ K1)
             fp = self.fp0[None] - 0.5 * np.matmul(self.kp0[None] + know, q[:, :, None])[:, :, 0]
             f += fp * p_part[:, None]
             if refresh or self.kpu is None:

@@ -190,11 +190,18 @@ def profile_episode(top: int = 12) -> dict:
     return {"cpu_s": cpu, "own_time_share": shares, "load": os.getloadavg()[0]}
 
 
-def _step_cpu(model, nreg: int, targets, seconds: float, reps: int = 1, rate: float | None = None) -> float:
+def _step_cpu(model, nreg: int, targets, seconds: float, reps: int = 1, rate: float | None = None,
+              warmup: int = 0) -> float:
     """CPU seconds of stepping ``model`` through an animation (construction excluded), its pressures
-    slewed at ``rate`` (simulator kPa/s; default ``RATE``)."""
+    slewed at ``rate`` (simulator kPa/s; default ``RATE``), after ``warmup`` untimed steps (a model's
+    first steps load its compiled kernels: ~0.2 s, a tenth of a refined reduced second)."""
     rate = RATE if rate is None else rate
     h = model.scene.params.dt
+    p = np.zeros(nreg)
+    model.reset()
+    for k in range(warmup):
+        p = p + np.clip(np.asarray(targets(k * h)) - p, -rate * h, rate * h)
+        model.step(p)
     total = 0.0
     for _ in range(reps):
         model.reset()

@@ -28,7 +28,8 @@ are there they are joined into the file ``build_reductions --refine 2 --p-max P 
 reuses), ``accuracy`` compares a built reduction with the full
 runs (relative RMS node error, 6-s crawl distance, CPU of the reduced runs against the full runs' own
 CPU), ``speed`` times full and reduced order back to back in one process on the first ``--seconds`` of
-each animation. Results: ``bench/soft_fem/results/refined_mesh.json``.
+each animation (the steps only, after three untimed ones). Results:
+``bench/soft_fem/results/refined_mesh.json``.
 """
 
 from __future__ import annotations
@@ -220,7 +221,8 @@ def speed(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, prese
         for args in ((), (leg, dsk)):
             scene = crawler_scene(design, REFINED, SimParams(), *args)
             scene.n_regulators = nreg
-            cpus.append(br._step_cpu((ReducedModel if args else FullModel)(scene), nreg, targets, seconds, rate=rate))
+            cpus.append(br._step_cpu((ReducedModel if args else FullModel)(scene), nreg, targets, seconds, rate=rate,
+                                     warmup=3))
         rows[name] = {"full_cpu_s": cpus[0], "reduced_cpu_s": cpus[1], "speedup": cpus[0] / cpus[1],
                       "seconds": seconds, "load": os.getloadavg()[0]}
         print(f"{name}: full {cpus[0]:.1f} s, reduced {cpus[1]:.2f} s CPU for {seconds:g} s -> "

@@ -114,16 +114,21 @@ def run_full(seconds: float, tie: str = "nodes", geom: LegGeometry = DEFAULT_LEG
 
 
 def run_reduced(seconds: float, mode_tol: float, hyper_tol: float, tangent_every: int = 1,
-                geom: LegGeometry = DEFAULT_LEG) -> dict:
-    leg, dsk = load_reductions(geom, mode_tol, hyper_tol)
+                geom: LegGeometry = DEFAULT_LEG, p_top: float = 343.5, preset: str | None = None) -> dict:
+    """The four animations on a cached reduction (of ``preset`` if given, else of the tolerances), at
+    the pressure map whose top is ``p_top`` (see :func:`animations`): per animation its frames, wall
+    and CPU seconds (model construction and recording included) and the sizes of both reductions."""
+    leg, dsk = load_reductions(geom, mode_tol, hyper_tol, p_top, get_preset(preset) if preset else None)
     out = {}
-    for name, (design, nreg, targets) in animations(seconds).items():
+    for name, (design, nreg, targets) in animations(seconds, p_top).items():
         t0, c0 = time.time(), time.process_time()
         res = animate(design, nreg, targets, seconds, geom, SimParams(tangent_every=tangent_every),
-                      rate=RATE, every=5, model_cls=ReducedModel, leg_reduction=leg, disk_reduction=dsk)
+                      rate=p_top / 343.5 * RATE, every=5, model_cls=ReducedModel, leg_reduction=leg,
+                      disk_reduction=dsk)
         out[name] = {"positions": res["positions"], "centre": res["centre"], "wall": time.time() - t0,
-                     "cpu": time.process_time() - c0,
-                     "unstable": bool(res["unstable"]), "modes": leg.num_modes, "elements": len(leg.elements)}
+                     "cpu": time.process_time() - c0, "unstable": bool(res["unstable"]),
+                     "modes": leg.num_modes, "elements": len(leg.elements),
+                     "disk_modes": dsk.num_modes, "disk_elements": len(dsk.elements)}
     return out
 
 

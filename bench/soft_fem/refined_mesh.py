@@ -176,36 +176,27 @@ def _label(p_top: float, mode_tol: float, hyper_tol: float, preset: str | None) 
     return f"p{p_top:g}_" + (preset if preset else f"{mode_tol:g}_{hyper_tol:g}")
 
 
-def _reduced_runs(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, preset: str | None) -> dict:
-    leg, dsk = _reductions(p_top, mode_tol, hyper_tol, preset)
-    out = {}
-    for name, (design, nreg, targets) in br.animations(seconds, p_top).items():
-        c0 = time.process_time()
-        res = animate(design, nreg, targets, seconds, REFINED, SimParams(), rate=p_top / 343.5 * br.RATE, every=5,
-                      model_cls=ReducedModel, leg_reduction=leg, disk_reduction=dsk)
-        out[name] = res | {"cpu_s": time.process_time() - c0}
-    return out | {"modes": (leg.num_modes, dsk.num_modes), "elements": (len(leg.elements), len(dsk.elements))}
-
-
 def accuracy(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, preset: str | None) -> None:
     """A refined reduction against the cached full-order animations."""
-    red = _reduced_runs(p_top, seconds, mode_tol, hyper_tol, preset)
+    red = br.run_reduced(seconds, mode_tol, hyper_tol, geom=REFINED, p_top=p_top, preset=preset)
     rows = {}
     for name in br.animations(seconds):
         with np.load(_full_path(name, seconds, p_top)) as z:
             ref = {"positions": z["positions"], "centre": z["centre"]} | json.loads(str(z["meta"]))
         met = br.metrics(ref, red[name])
-        met.update(full_cpu_s=ref["cpu_s"], reduced_cpu_s=red[name]["cpu_s"],
-                   cpu_ratio=ref["cpu_s"] / red[name]["cpu_s"],
+        met.update(full_cpu_s=ref["cpu_s"], reduced_cpu_s=red[name]["cpu"],
+                   cpu_ratio=ref["cpu_s"] / red[name]["cpu"],
                    full_unstable=ref["unstable"], reduced_unstable=bool(red[name]["unstable"]))
         rows[name] = met
         print(f"{name}: node error {met['rel_rms'] * 100:.2f}%, distance {met['distance_full_cm']:.3f} vs "
-              f"{met['distance_reduced_cm']:.3f} cm, CPU {ref['cpu_s']:.0f} vs {red[name]['cpu_s']:.1f} s "
+              f"{met['distance_reduced_cm']:.3f} cm, CPU {ref['cpu_s']:.0f} vs {red[name]['cpu']:.1f} s "
               f"({met['cpu_ratio']:.0f}x){' UNSTABLE' if met['reduced_unstable'] or met['full_unstable'] else ''}",
               flush=True)
-    print(f"leg / disk modes {red['modes']}, elements {red['elements']}")
+    one = red[name]
+    modes, elements = (one["modes"], one["disk_modes"]), (one["elements"], one["disk_elements"])
+    print(f"leg / disk modes {modes}, elements {elements}")
     _record(f"accuracy_{seconds:g}s_{_label(p_top, mode_tol, hyper_tol, preset)}",
-            {"animations": rows, "modes": red["modes"], "elements": red["elements"], "load": os.getloadavg()[0]})
+            {"animations": rows, "modes": modes, "elements": elements, "load": os.getloadavg()[0]})
 
 
 def speed(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, preset: str | None,

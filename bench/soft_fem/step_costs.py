@@ -1,16 +1,18 @@
-"""What the pieces of one reduced 6-leg step cost, and three measured alternatives.
+"""What the pieces of one reduced step cost, and measured alternatives.
 
 Usage:
-    python bench/soft_fem/step_costs.py [--preset accurate]
+    python bench/soft_fem/step_costs.py [--preset accurate] [--animation NAME]
+    python bench/soft_fem/step_costs.py --refine 2 --p-top 240 --mode-tol 0.0001 --hyper-tol 0.001 [--animation NAME]
 
-Steps the six-leg test animation for 1 s on the reduction (``--preset``, default the thesis's recipe),
-then times, on its legs' current state, each piece of the elastic and pressure forces
-(:meth:`_Group.internal`) and, on the same rows: ``ssyrk`` for the tangent, the rows formed from
-element edges (``T_e (6 x 9)`` times edge differences; a stand-in of the right shapes), one
-matrix-free product ``Q^T (Q v)`` (what a Krylov solve pays per iteration), the pressure product in
-double precision (as before session 11), and both implementations of the friction terms on the
-current floor contact. Milliseconds, median of
-repeats (docs/soft_fem_results.md, session 11).
+Steps a test animation (default the six-leg one) for 1 s on the reduction (``--preset``, default the
+thesis's recipe; ``--refine`` / ``--p-top`` for the refined mesh's reductions), then times, on its legs'
+current state, each piece of the elastic and pressure forces (:meth:`_Group.internal`): the element
+rows both ways (precomputed products, and from edge differences, :func:`rows_from_edges`), the
+tangent ``Q^T Q``, the force, the pressure product on the upper triangles of the symmetric tensor
+and on the whole tensor; and, on the same rows: ``ssyrk`` for the tangent, one matrix-free product
+``Q^T (Q v)`` (what a Krylov solve pays per iteration), and both implementations of the friction
+terms on the current floor contact. Milliseconds, median of repeats (docs/soft_fem_results.md,
+sessions 11 and 13).
 """
 
 from __future__ import annotations
@@ -28,8 +30,9 @@ from scipy.linalg.blas import ssyrk  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_reduction as br  # noqa: E402
+from coopt_soft_fem.fem import reduced as R  # noqa: E402
 from coopt_soft_fem.fem.mesh import LegGeometry  # noqa: E402
-from coopt_soft_fem.fem.reduced import ReducedModel, _friction_terms, _friction_terms_blas  # noqa: E402
+from coopt_soft_fem.fem.reduced import ReducedModel  # noqa: E402
 from coopt_soft_fem.fem.scene import SimParams  # noqa: E402
 from coopt_soft_fem.reduction.build import load_reductions  # noqa: E402
 from coopt_soft_fem.reduction.presets import get_preset  # noqa: E402
@@ -49,39 +52,50 @@ def timed(fn, repeats: int = 30) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--preset", default=None)
+    ap.add_argument("--refine", type=int, default=1)
+    ap.add_argument("--p-top", type=float, default=343.5, help="simulated kPa of real 90 kPa")
+    ap.add_argument("--mode-tol", type=float, default=0.0032)
+    ap.add_argument("--hyper-tol", type=float, default=0.001)
+    ap.add_argument("--animation", default="six_legs_two_groups", choices=list(br.animations(6.0)))
     args = ap.parse_args()
-    leg, dsk = load_reductions(LegGeometry(), preset=get_preset(args.preset)) if args.preset else load_reductions()
-    design, nreg, targets = br.animations(6.0)["six_legs_two_groups"]
-    model = animate(design, nreg, targets, 1.0, LegGeometry(), SimParams(), rate=br.RATE, every=5,
+    geom = LegGeometry(refine=args.refine)
+    leg, dsk = load_reductions(geom, args.mode_tol, args.hyper_tol, args.p_top,
+                               get_preset(args.preset) if args.preset else None)
+    design, nreg, targets = br.animations(6.0, args.p_top)[args.animation]
+    model = animate(design, nreg, targets, 1.0, geom, SimParams(), rate=args.p_top / 343.5 * br.RATE, every=5,
                     model_cls=ReducedModel, leg_reduction=leg, disk_reduction=dsk)["model"]
     grp = model.groups[1]
     q, (G, ns, m) = model.q[grp.idx], (grp.G, grp.ns, grp.m)
     frames = grp.frames(q)
-    rows_in = frames.reshape(G, ns, 9).transpose(1, 0, 2).astype(grp.dtype)
-    qc = grp._qbuf.reshape(G, ns * 6, m + 1)
+    # the same group with the other way of forming its element rows
+    limits = R.EDGE_ROWS_MIN_BYTES, R.EDGE_ROWS_MAX_PARTS
+    R.EDGE_ROWS_MIN_BYTES, R.EDGE_ROWS_MAX_PARTS = (float("inf"), 0) if grp.E is not None else (0, G)
+    try:
+        other = ReducedModel(model.scene).groups[1]
+    finally:
+        R.EDGE_ROWS_MIN_BYTES, R.EDGE_ROWS_MAX_PARTS = limits
+    by_edges, precomputed = (grp, other) if grp.E is not None else (other, grp)
+    qc = grp.element_rows(frames)
     qa = grp.q_aug.astype(grp.dtype)[:, :, None]
     v = np.ones((G, m, 1), dtype=grp.dtype)
-    rng = np.random.default_rng(0)
-    s2, edges = (rng.standard_normal(s).astype(grp.dtype) for s in ((ns, 6, 3, 3), (ns, 9, m + 1)))
-    tbuf = np.empty((ns, G, 6, 3, 3), dtype=grp.dtype)
-    kp1_double = grp.kp1.astype(float)
-    frames_t = frames.astype(grp.dtype).transpose(1, 0, 3, 2)
-
-    def edge_rows() -> None:
-        np.matmul(s2.reshape(ns, 1, 18, 3), frames_t, out=tbuf.reshape(ns, G, 18, 3))
-        np.matmul(tbuf.reshape(ns, G, 6, 9), edges[:, None], out=grp._qbuf.transpose(1, 0, 2, 3))
-
+    upper = np.triu_indices(m)
+    kp1_full = np.zeros((m, m, m), dtype=grp.dtype)
+    kp1_full[:, upper[0], upper[1]] = grp.kp1
+    kp1_full[:, upper[1], upper[0]] = grp.kp1
+    kp1_full = kp1_full.reshape(m, m * m)
+    qf = q.astype(grp.dtype)
+    used = "from edges" if grp.E is not None else "precomputed"
     pieces = {
         "edge frames": lambda: grp.frames(q),
-        "element rows Q": lambda: np.matmul(rows_in, grp.P, out=grp._qbuf.reshape(G, ns, -1).transpose(1, 0, 2)),
+        "element rows, precomputed": lambda: precomputed.element_rows(frames),
+        "element rows, from edges": lambda: by_edges.element_rows(frames),
         "tangent Q^T Q": lambda: np.matmul(qc[:, :, :m].transpose(0, 2, 1), qc[:, :, :m]),
         "force -Q^T (Q q + c)": lambda: np.matmul(qc[:, :, :m].transpose(0, 2, 1), np.matmul(qc, qa)),
-        "pressure q K1": lambda: q.astype(grp.dtype) @ grp.kp1,
-        "internal (all of it)": lambda: grp.internal(q, np.ones(G), True, None),
+        "pressure K0 + q K1": lambda: R._symmetric_from_upper(grp.kp0, qf @ grp.kp1),
+        "was: whole tensor": lambda: grp.kp0[None] + (qf @ kp1_full).reshape(G, m, m),
+        f"internal (rows {used})": lambda: grp.internal(q, np.ones(G), True, None),
         "alt: ssyrk tangent": lambda: [ssyrk(1.0, np.asfortranarray(qc[g, :, :m]), trans=1) for g in range(G)],
-        "alt: rows from edges": edge_rows,
         "alt: one Q^T (Q v)": lambda: np.matmul(qc[:, :, :m].transpose(0, 2, 1), np.matmul(qc[:, :, :m], v)),
-        "was: pressure, double": lambda: q @ kp1_double,
     }
     ctp, h = model.scene.params.contact, model.scene.params.dt
     con = model.contact.normal(model.q, model.qd, ctp, h)
@@ -89,12 +103,14 @@ def main() -> None:
         rxy, fn, v0 = con[2]
         coef = h * ctp.friction * fn / np.sqrt(np.einsum("pki,pki->pk", v0, v0) + ctp.slip_velocity ** 2)
         qd = np.ascontiguousarray(model.contact.qq[:, :, 1])
-        pieces["friction terms, BLAS"] = lambda: _friction_terms_blas(rxy, coef, qd)
-        pieces["friction terms, loops"] = lambda: _friction_terms(rxy, coef, qd)
-    print(f"{G} legs, {m} modes, {ns} sampled elements, rows {grp.dtype.__name__}, "
-          f"precomputed rows {grp.P.nbytes / 1e6:.1f} MB, per-step rows {qc.nbytes / 1e6:.1f} MB")
+        pieces["friction terms, BLAS"] = lambda: R._friction_terms_blas(rxy, coef, qd)
+        pieces["friction terms, loops"] = lambda: R._friction_terms(rxy, coef, qd)
+    rows_mb = (precomputed.P.nbytes, by_edges.E.nbytes + by_edges.S_edges.nbytes)
+    print(f"{args.animation}: {G} legs, {m} modes, {ns} sampled elements, rows {grp.dtype.__name__}, kept rows "
+          f"{rows_mb[0] / 1e6:.1f} MB precomputed / {rows_mb[1] / 1e6:.1f} MB from edges (this model: {used}), "
+          f"per-step rows {qc.nbytes / 1e6:.1f} MB, pressure tensor {grp.kp1.nbytes / 1e6:.1f} MB")
     for name, fn in pieces.items():
-        print(f"  {name:22s} {timed(fn):7.3f} ms", flush=True)
+        print(f"  {name:26s} {timed(fn):7.3f} ms", flush=True)
 
 
 if __name__ == "__main__":

@@ -497,6 +497,21 @@ class _Group:
         """Chamber pressure of each part from the regulator pressures ``p`` (0 without a regulator)."""
         return p[self.reg_index] * self.reg_on
 
+    def element_rows(self, frames: np.ndarray) -> np.ndarray:
+        """The rows ``[Q | c]`` of every part at edge frames ``frames`` (``F^T (G, ns, 3, 3)``), as
+        ``(G, 6 ns, m + 1)`` (one buffer, overwritten by the next call)."""
+        G, ns, m = self.G, self.ns, self.m
+        # straight into the (G, ns, 6, m + 1) layout: one (6 ns, m + 1) matrix per part
+        if self.E is None:
+            np.matmul(frames.reshape(G, ns, 9).transpose(1, 0, 2).astype(self.dtype, copy=False), self.P,
+                      out=self._qbuf.reshape(G, ns, -1).transpose(1, 0, 2))
+        else:
+            np.matmul(self.S_edges.reshape(ns, 1, 18, 3), frames.transpose(1, 0, 2, 3).astype(self.dtype, copy=False),
+                      out=self._tbuf)
+            np.matmul(self._tbuf.reshape(ns, G, 6, 9), self.E[:, None], out=self._qbuf.transpose(1, 0, 2, 3))
+        self._qbuf[..., m] -= self.SX
+        return self._qbuf.reshape(G, ns * 6, m + 1)
+
     def internal(self, q: np.ndarray, p_part: np.ndarray, refresh: bool, frames: np.ndarray | None = None):
         """Elastic + pressure generalized forces ``(G, m)`` and tangents (refreshed if asked).
 
@@ -510,19 +525,10 @@ class _Group:
         Returns:
             ``(f (G, m), elastic tangent (G, m, m), pressure tangent (G, m, m) or None)``.
         """
-        G, ns, m = self.G, self.ns, self.m
+        m = self.m
         if frames is None:
             frames = self.frames(q)  # also sets q_aug
-        # [Q | c] rows straight into the (G, ns, 6, m + 1) layout: one (6 ns, m + 1) matrix per part
-        if self.E is None:
-            np.matmul(frames.reshape(G, ns, 9).transpose(1, 0, 2).astype(self.dtype, copy=False), self.P,
-                      out=self._qbuf.reshape(G, ns, -1).transpose(1, 0, 2))
-        else:
-            np.matmul(self.S_edges.reshape(ns, 1, 18, 3), frames.transpose(1, 0, 2, 3).astype(self.dtype, copy=False),
-                      out=self._tbuf)
-            np.matmul(self._tbuf.reshape(ns, G, 6, 9), self.E[:, None], out=self._qbuf.transpose(1, 0, 2, 3))
-        self._qbuf[..., m] -= self.SX
-        qc = self._qbuf.reshape(G, ns * 6, m + 1)
+        qc = self.element_rows(frames)
         qa = self.q_aug.astype(self.dtype)[:, :, None]  # (G, m + 1, 1): [q | 1]
         # f = -Q^T (Q q + c): the strains Q q + c first (through Q^T Q, f would lose them to cancellation)
         f = -np.matmul(qc[:, :, :m].transpose(0, 2, 1), np.matmul(qc, qa))[:, :, 0].astype(float)

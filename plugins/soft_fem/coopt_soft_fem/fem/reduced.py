@@ -206,10 +206,11 @@ def _arrow_solve(dblk: np.ndarray, lblk: np.ndarray, rhs_d: np.ndarray, rhs_l: n
     return xd[:, 0].copy(), xl
 
 
-# Element rows from edge differences (two products, 1/6 of the precomputed data) beat the precomputed
-# rows (one product) once those no longer stay in cache, for fewer than 6 parts (measured, one core,
-# float32: 162 modes / 613 elements, 21.6 MB: 1 part 1.02 vs 0.53 ms, 2 parts 2.34 vs 1.32, 3 parts
-# 2.99 vs 1.94, 6 parts 3.92 vs 3.92; 64 modes / 260 elements, 3.6 MB: 2 parts 0.21 vs 0.26)
+# Element rows from edge differences (two products, 1/6 of the data) beat the precomputed rows (one
+# product) once those no longer stay in cache, for fewer than 6 parts (one core, float32, ms,
+# precomputed / from edges; bench/soft_fem/step_costs.py prints both): 162 modes / 613 elements
+# (21.6 MB), 2 parts 2.03 / 1.11; 139 / 614 (18.6 MB), 2 parts 2.20 / 1.00, 4 parts 2.73 / 2.48,
+# 6 parts 3.00 / 2.97; 36 / 147 (1.2 MB), 2 parts 0.087 / 0.134
 EDGE_ROWS_MIN_BYTES = 8_000_000
 EDGE_ROWS_MAX_PARTS = 4
 

@@ -177,10 +177,13 @@ def _label(p_top: float, mode_tol: float, hyper_tol: float, preset: str | None) 
 
 
 def accuracy(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, preset: str | None) -> None:
-    """A refined reduction against the cached full-order animations."""
+    """A refined reduction against the cached full-order animations (those not run yet are skipped)."""
     red = br.run_reduced(seconds, mode_tol, hyper_tol, geom=REFINED, p_top=p_top, preset=preset)
     rows = {}
     for name in br.animations(seconds):
+        if not _full_path(name, seconds, p_top).exists():
+            print(f"{name}: no full-order run yet (--stage full --p-top {p_top:g} --seconds {seconds:g} --only {name})")
+            continue
         with np.load(_full_path(name, seconds, p_top)) as z:
             ref = {"positions": z["positions"], "centre": z["centre"]} | json.loads(str(z["meta"]))
         met = br.metrics(ref, red[name])

@@ -32,7 +32,7 @@ from coopt_soft_fem.fem.mesh import DEFAULT_LEG, LegGeometry  # noqa: E402
 from coopt_soft_fem.fem.reduced import ReducedModel  # noqa: E402
 from coopt_soft_fem.fem.scene import SimParams  # noqa: E402
 from coopt_soft_fem.reduction.build import cache_dir, load_reductions  # noqa: E402
-from coopt_soft_fem.reduction.presets import get_preset  # noqa: E402
+from coopt_soft_fem.reduction.presets import ReductionPreset, get_preset  # noqa: E402
 from coopt_soft_fem.reduction.snapshots import TEST_ANIMATION_DESIGNS, animate, gray_code  # noqa: E402
 
 OUT = Path(__file__).resolve().parent / "results"
@@ -88,6 +88,32 @@ def metrics(full: dict, red: dict) -> dict:
             "distance_rel_err": abs(dist_r - dist_f) / max(abs(dist_f), 1e-9)}
 
 
+def rigid_residual(xf: np.ndarray, xr: np.ndarray) -> np.ndarray:
+    """Squared node distances ``(T, N)`` left after the best rigid motion of each reduced frame onto the full one."""
+    out = np.empty(xf.shape[:2])
+    for t, (a, b) in enumerate(zip(xf, xr)):
+        ca, cb = a.mean(0), b.mean(0)
+        u, _, vt = np.linalg.svd((b - cb).T @ (a - ca))
+        d = np.diag([1.0, 1.0, np.sign(np.linalg.det(vt.T @ u.T))])
+        out[t] = np.sum((a - ca - (b - cb) @ (vt.T @ d @ u.T).T) ** 2, axis=1)
+    return out
+
+
+def error_split(xf: np.ndarray, xr: np.ndarray) -> dict:
+    """Relative RMS node error of reduced frames ``xr`` against full ones ``xf`` (both ``(T, N, 3)``): all
+    of it, without the mean horizontal offset of the whole robot, and without each frame's best rigid
+    motion (what is left is shape), with the offset's RMS and the full run's RMS motion (mm)."""
+    disp = float(np.sqrt(np.mean(np.sum((xf - xf[0][None]) ** 2, axis=2))))
+    diff = xf - xr
+    offset = diff[:, :, :2].mean(axis=1, keepdims=True)
+    shape = diff.copy()
+    shape[:, :, :2] -= offset
+    return {"rel_rms": float(np.sqrt(np.mean(np.sum(diff**2, axis=2)))) / disp,
+            "rel_rms_without_xy_drift": float(np.sqrt(np.mean(np.sum(shape**2, axis=2)))) / disp,
+            "rel_rms_without_rigid_motion": float(np.sqrt(np.mean(rigid_residual(xf, xr)))) / disp,
+            "drift_rms_mm": float(np.sqrt(np.mean(np.sum(offset**2, axis=2)))), "motion_rms_mm": disp}
+
+
 def run_full(seconds: float, tie: str = "nodes", geom: LegGeometry = DEFAULT_LEG) -> dict:
     """The four animations at full order (cached; ``tie`` as in ``crawler_scene``; ``geom`` the leg,
     whose ``refine`` other than 1 tags the cache file ``_r<refine>``)."""
@@ -114,11 +140,13 @@ def run_full(seconds: float, tie: str = "nodes", geom: LegGeometry = DEFAULT_LEG
 
 
 def run_reduced(seconds: float, mode_tol: float, hyper_tol: float, tangent_every: int = 1,
-                geom: LegGeometry = DEFAULT_LEG, p_top: float = 343.5, preset: str | None = None) -> dict:
+                geom: LegGeometry = DEFAULT_LEG, p_top: float = 343.5,
+                preset: str | ReductionPreset | None = None) -> dict:
     """The four animations on a cached reduction (of ``preset`` if given, else of the tolerances), at
     the pressure map whose top is ``p_top`` (see :func:`animations`): per animation its frames, wall
     and CPU seconds (model construction and recording included) and the sizes of both reductions."""
-    leg, dsk = load_reductions(geom, mode_tol, hyper_tol, p_top, get_preset(preset) if preset else None)
+    recipe = get_preset(preset) if isinstance(preset, str) else preset
+    leg, dsk = load_reductions(geom, mode_tol, hyper_tol, p_top, recipe)
     out = {}
     for name, (design, nreg, targets) in animations(seconds, p_top).items():
         t0, c0 = time.time(), time.process_time()

@@ -175,17 +175,6 @@ def reduce(snaps: dict, mode_tol: float, hyper_tol: float, max_snapshots: int):
             B.reduce_part(dsk, snaps["disk"], mode_tol, hyper_tol, max_snapshots))
 
 
-def rigid_residual(xf: np.ndarray, xr: np.ndarray) -> np.ndarray:
-    """Squared node distances ``(T, N)`` left after the best rigid motion of each reduced frame onto the full one."""
-    out = np.empty(xf.shape[:2])
-    for t, (a, b) in enumerate(zip(xf, xr)):
-        ca, cb = a.mean(0), b.mean(0)
-        u, _, vt = np.linalg.svd((b - cb).T @ (a - ca))
-        d = np.diag([1.0, 1.0, np.sign(np.linalg.det(vt.T @ u.T))])
-        out[t] = np.sum((a - ca - (b - cb) @ (vt.T @ d @ u.T).T) ** 2, axis=1)
-    return out
-
-
 def drift(leg: PartReduction, dsk: PartReduction, full20: dict) -> dict:
     """Relative RMS error at 6 and 20 s: all of it, without the mean horizontal offset, without the rigid motion."""
     out = {}
@@ -195,17 +184,7 @@ def drift(leg: PartReduction, dsk: PartReduction, full20: dict) -> dict:
                       model_cls=ReducedModel, leg_reduction=leg, disk_reduction=dsk)
         for secs in (6.0, 20.0):
             n = int(round(secs / SimParams().dt)) // 5
-            xf, xr = full20[name]["positions"][:n], res["positions"][:n]
-            disp = float(np.sqrt(np.mean(np.sum((xf - xf[0][None]) ** 2, axis=2))))
-            diff = xf - xr
-            offset = diff[:, :, :2].mean(axis=1, keepdims=True)
-            shape = diff.copy()
-            shape[:, :, :2] -= offset
-            out[f"{name}_{secs:g}s"] = {
-                "rel_rms": float(np.sqrt(np.mean(np.sum(diff**2, axis=2)))) / disp,
-                "rel_rms_without_xy_drift": float(np.sqrt(np.mean(np.sum(shape**2, axis=2)))) / disp,
-                "rel_rms_without_rigid_motion": float(np.sqrt(np.mean(rigid_residual(xf, xr)))) / disp,
-                "drift_rms_mm": float(np.sqrt(np.mean(np.sum(offset**2, axis=2)))), "motion_rms_mm": disp}
+            out[f"{name}_{secs:g}s"] = br.error_split(full20[name]["positions"][:n], res["positions"][:n])
     return out
 
 

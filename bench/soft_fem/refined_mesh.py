@@ -54,12 +54,13 @@ from coopt_soft_fem.fem.robot import crawler_scene  # noqa: E402
 from coopt_soft_fem.fem.scene import Part, Scene, SimParams  # noqa: E402
 from coopt_soft_fem.reduction.build import (  # noqa: E402
     SNAPSHOT_DESIGNS,
+    build_preset,
     cache_dir,
     load_reductions,
     snapshot_rates,
     snapshot_tag,
 )
-from coopt_soft_fem.reduction.presets import get_preset  # noqa: E402
+from coopt_soft_fem.reduction.presets import PartRecipe, ReductionPreset, get_preset  # noqa: E402
 from coopt_soft_fem.reduction.snapshots import animate, hypercube_schedule, random_gait_runs  # noqa: E402
 
 
@@ -168,15 +169,38 @@ def snapshots(p_top: float, only: int | None, gaits: int = 0) -> None:
         print(f"joined into {cache_dir() / f'{name}.npz'}: {len(joined['disk'])} disk states")
 
 
-def _reductions(p_top: float, mode_tol: float, hyper_tol: float, preset: str | None):
-    return load_reductions(REFINED, mode_tol, hyper_tol, p_top, get_preset(preset) if preset else None)
+Recipe = str | ReductionPreset | None  # a preset's name, an ad hoc recipe (variant), or None: the tolerances
 
 
-def _label(p_top: float, mode_tol: float, hyper_tol: float, preset: str | None) -> str:
-    return f"p{p_top:g}_" + (preset if preset else f"{mode_tol:g}_{hyper_tol:g}")
+def variant(leg_mode_tol: float, disk_mode_tol: float, leg_hyper_tol: float, disk_hyper_tol: float) -> ReductionPreset:
+    """An unregistered recipe with separate leg and disk tolerances, from the hypercube snapshots only
+    (its cache key holds its name and both recipes, like a preset's)."""
+    name = f"variant_leg{leg_mode_tol:g}_{leg_hyper_tol:g}_disk{disk_mode_tol:g}_{disk_hyper_tol:g}"
+    return ReductionPreset(name, "bench/soft_fem/refined_mesh.py variant", leg=PartRecipe(leg_mode_tol, leg_hyper_tol),
+                           disk=PartRecipe(disk_mode_tol, disk_hyper_tol))
 
 
-def accuracy(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, preset: str | None) -> None:
+def build_variant(p_top: float, recipe: ReductionPreset) -> None:
+    """Build an ad hoc recipe from the cached refined hypercube snapshots (``--stage snapshots``)."""
+    path = cache_dir() / f"snapshots_default{snapshot_tag(REFINED, p_top)}.npz"
+    if not path.exists():
+        raise SystemExit(f"{path} is missing: run --stage snapshots --p-top {p_top:g} first")
+    with np.load(path) as z:
+        snaps = {"leg": z["leg"], "disk": z["disk"]}
+    build_preset(recipe, REFINED, p_top, snapshots=snaps)
+
+
+def _reductions(p_top: float, mode_tol: float, hyper_tol: float, preset: Recipe):
+    recipe = get_preset(preset) if isinstance(preset, str) else preset
+    return load_reductions(REFINED, mode_tol, hyper_tol, p_top, recipe)
+
+
+def _label(p_top: float, mode_tol: float, hyper_tol: float, preset: Recipe) -> str:
+    name = preset if isinstance(preset, str) else preset.name if preset else None
+    return f"p{p_top:g}_" + (name if name else f"{mode_tol:g}_{hyper_tol:g}")
+
+
+def accuracy(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, preset: Recipe) -> None:
     """A refined reduction against the cached full-order animations (those not run yet are skipped)."""
     red = br.run_reduced(seconds, mode_tol, hyper_tol, geom=REFINED, p_top=p_top, preset=preset)
     rows = {}
@@ -202,7 +226,7 @@ def accuracy(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, pr
             {"animations": rows, "modes": modes, "elements": elements, "load": os.getloadavg()[0]})
 
 
-def speed(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, preset: str | None,
+def speed(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, preset: Recipe,
           only: str | None = None) -> None:
     """CPU of the steps, full vs reduced, back to back in this process, first ``seconds`` of each animation
     (or of ``only``)."""
@@ -223,6 +247,71 @@ def speed(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, prese
               f"{cpus[0] / cpus[1]:.0f}x (load {os.getloadavg()[0]:.2f})", flush=True)
     key = f"speed_{seconds:g}s_{_label(p_top, mode_tol, hyper_tol, preset)}"
     _record(key, (json.loads(RESULTS.read_text()).get(key, {}) if RESULTS.exists() else {}) | rows)
+
+
+GROWTH_HORIZONS = (1.0, 2.0, 4.0, 6.0, 10.0, 15.0, 20.0)
+GROWTH_FIGURE = RESULTS.parent / "refined_error_growth.png"
+
+
+def growth(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, preset: Recipe) -> None:
+    """How a reduction's error builds up over the cached ``seconds``-long full runs: the criterion's
+    relative RMS node error and crawl distance at shorter horizons (a prefix of a run is the shorter run
+    for every animation but the Hamiltonian one, whose holds scale with its length), each 1-s window's
+    RMS error (mm), the whole run's error without horizontal drift / rigid motion, and the disk's and
+    the legs' shares of the squared error. Figure: ``refined_error_growth.png``."""
+    red = br.run_reduced(seconds, mode_tol, hyper_tol, geom=REFINED, p_top=p_top, preset=preset)
+    frame_dt = 5 * SimParams().dt
+    leg, dsk = _reductions(p_top, mode_tol, hyper_tol, preset)
+    rows = {}
+    for name, (design, _, _) in br.animations(seconds).items():
+        if not _full_path(name, seconds, p_top).exists():
+            print(f"{name}: no full-order run yet (--stage full --p-top {p_top:g} --seconds {seconds:g} --only {name})")
+            continue
+        with np.load(_full_path(name, seconds, p_top)) as z:
+            ref = {"positions": z["positions"], "centre": z["centre"]}
+        n = min(len(ref["positions"]), len(red[name]["positions"]))
+        xf, xr = ref["positions"][:n], red[name]["positions"][:n]
+        horizons = {}
+        for t in sorted({h for h in GROWTH_HORIZONS if h < seconds} | {seconds}):
+            k = int(round(t / frame_dt))
+            m = br.metrics({key: v[:k] for key, v in ref.items()}, {key: red[name][key][:k] for key in ref})
+            horizons[f"{t:g}"] = {key: m[key] for key in ("rel_rms", "distance_full_cm", "distance_reduced_cm",
+                                                          "distance_rel_err")}
+        sq = np.sum((xf - xr) ** 2, axis=2)
+        per_window = int(round(1.0 / frame_dt))
+        windows = [float(np.sqrt(sq[i:i + per_window].mean())) for i in range(0, n - per_window + 1, per_window)]
+        disk_nodes = crawler_scene(design, REFINED, SimParams(), leg, dsk).parts[0].mesh.num_nodes
+        rows[name] = {"horizons": horizons, "window_rms_mm": windows, "split": br.error_split(xf, xr),
+                      "disk_share_of_squared_error": float(sq[:, :disk_nodes].sum() / sq.sum())}
+        h = horizons[f"{seconds:g}"]
+        print(f"{name}: node error by horizon " + ", ".join(f"{t} s {v['rel_rms'] * 100:.2f}%"
+                                                          for t, v in horizons.items())
+              + f"; without rigid motion {rows[name]['split']['rel_rms_without_rigid_motion'] * 100:.2f}%, "
+              f"disk share {rows[name]['disk_share_of_squared_error'] * 100:.0f}%, "
+              f"distance error {h['distance_rel_err'] * 100:.1f}%", flush=True)
+    _record(f"growth_{seconds:g}s_{_label(p_top, mode_tol, hyper_tol, preset)}", rows)
+    _plot_growth(rows, f"{_label(p_top, mode_tol, hyper_tol, preset)}, refined mesh, {seconds:g}-s runs")
+
+
+def _plot_growth(rows: dict, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.8))
+    for name, row in rows.items():
+        ts = [float(t) for t in row["horizons"]]
+        ax1.plot(ts, [v["rel_rms"] * 100 for v in row["horizons"].values()], "o-", label=name)
+        ax2.plot(np.arange(len(row["window_rms_mm"])) + 0.5, row["window_rms_mm"], "-", label=name)
+    ax1.axhline(2.0, color="k", lw=0.8, ls="--")
+    ax1.set(xlabel="horizon (s)", ylabel="relative RMS node error (%)", title="error over [0, horizon]")
+    ax2.set(xlabel="time (s)", ylabel="RMS node error in the second (mm)", title="error, second by second")
+    ax1.legend(fontsize=7)
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(GROWTH_FIGURE, dpi=110)
+    print(f"wrote {GROWTH_FIGURE}")
 
 
 def ramp(seconds: float = 1.5, p_top: float = 343.5) -> None:
@@ -263,7 +352,8 @@ def rig() -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    stages = ("cost", "ramp", "rig", "full", "snapshots", "gait_snapshots", "accuracy", "speed")
+    stages = ("cost", "ramp", "rig", "full", "snapshots", "gait_snapshots", "accuracy", "speed", "growth",
+              "build_variant")
     ap.add_argument("--stage", choices=stages, required=True)
     ap.add_argument("--steps", type=int, default=40)
     ap.add_argument("--p-top", type=float, default=None, help="sim kPa of real 90 kPa (ramp: 343.5; others: 240)")
@@ -272,7 +362,17 @@ def main() -> None:
     ap.add_argument("--mode-tol", type=float, default=0.0032)
     ap.add_argument("--hyper-tol", type=float, default=0.001)
     ap.add_argument("--preset", default=None, help="accuracy/speed: a reduction preset instead of the tolerances")
+    ap.add_argument("--leg-mode-tol", type=float, default=None,
+                    help="a variant: separate leg / disk tolerances (the others default to --mode-tol / --hyper-tol)")
+    ap.add_argument("--disk-mode-tol", type=float, default=None)
+    ap.add_argument("--leg-hyper-tol", type=float, default=None)
+    ap.add_argument("--disk-hyper-tol", type=float, default=None)
     a = ap.parse_args()
+    parts = (a.leg_mode_tol, a.disk_mode_tol, a.leg_hyper_tol, a.disk_hyper_tol)
+    recipe: Recipe = a.preset
+    if any(v is not None for v in parts) or a.stage == "build_variant":
+        recipe = variant(*(v if v is not None else d for v, d in zip(parts, (a.mode_tol, a.mode_tol, a.hyper_tol,
+                                                                             a.hyper_tol))))
     p_top = a.p_top if a.p_top is not None else (343.5 if a.stage == "ramp" else 240.0)
     run = {
         "cost": lambda: cost(a.steps),
@@ -282,8 +382,10 @@ def main() -> None:
         "snapshots": lambda: snapshots(p_top, None if a.only is None else int(a.only)),
         "gait_snapshots": lambda: snapshots(p_top, None if a.only is None else int(a.only),
                                             get_preset("accurate").gait_snapshots),
-        "accuracy": lambda: accuracy(p_top, a.seconds or 6.0, a.mode_tol, a.hyper_tol, a.preset),
-        "speed": lambda: speed(p_top, a.seconds or 1.0, a.mode_tol, a.hyper_tol, a.preset, a.only),
+        "accuracy": lambda: accuracy(p_top, a.seconds or 6.0, a.mode_tol, a.hyper_tol, recipe),
+        "speed": lambda: speed(p_top, a.seconds or 1.0, a.mode_tol, a.hyper_tol, recipe, a.only),
+        "growth": lambda: growth(p_top, a.seconds or 20.0, a.mode_tol, a.hyper_tol, recipe),
+        "build_variant": lambda: build_variant(p_top, recipe),
     }
     run[a.stage]()
 

@@ -6,10 +6,13 @@ Usage:
     python bench/soft_fem/refined_mesh.py --stage rig
     python bench/soft_fem/refined_mesh.py --stage full --p-top 240 [--only NAME] [--seconds 6]
     python bench/soft_fem/refined_mesh.py --stage snapshots --p-top 240 [--only INDEX]
-    python bench/soft_fem/refined_mesh.py --stage gait_snapshots --p-top 240 [--only INDEX]
+    python bench/soft_fem/refined_mesh.py --stage gait_snapshots --p-top 240 [--gaits N] [--only INDEX]
     python -m coopt_soft_fem.build_reductions --refine 2 --p-max 240 [--mode-tol M --hyper-tol E | --preset P]
     python bench/soft_fem/refined_mesh.py --stage accuracy --p-top 240 [--mode-tol M --hyper-tol E | --preset P]
     python bench/soft_fem/refined_mesh.py --stage speed --p-top 240 [... the same] [--seconds 1]
+    python bench/soft_fem/refined_mesh.py --stage growth --p-top 240 [... the same] [--seconds 20]
+    python bench/soft_fem/refined_mesh.py --stage build_variant --p-top 240 --leg-mode-tol L --disk-mode-tol D
+        [--leg-hyper-tol E --disk-hyper-tol F] [--gaits N] [--ecsw-states S]
 
 ``cost``: CPU seconds per full-order step on the default and the refine=2 mesh, for the six-leg and
 the two-leg test animations (their first ``steps`` steps). ``ramp``: a leg clamped at its root, gravity
@@ -28,8 +31,12 @@ are there they are joined into the file ``build_reductions --refine 2 --p-max P 
 reuses), ``accuracy`` compares a built reduction with the full
 runs (relative RMS node error, 6-s crawl distance, CPU of the reduced runs against the full runs' own
 CPU), ``speed`` times full and reduced order back to back in one process on the first ``--seconds`` of
-each animation (the steps only, after three untimed ones). Results:
-``bench/soft_fem/results/refined_mesh.json``.
+each animation (the steps only, after three untimed ones), ``growth`` shows how the error builds up
+over a long run (its error at shorter horizons, second by second, without rigid motion, the disk's
+share; figure ``refined_error_growth.png``). ``build_variant`` builds an unregistered recipe with
+separate leg and disk tolerances from the cached snapshots (hypercube, plus the first ``--gaits`` random
+gaits); the same ``--leg-mode-tol ...`` flags select it in ``accuracy``, ``speed`` and ``growth``.
+Results: ``bench/soft_fem/results/refined_mesh.json``.
 """
 
 from __future__ import annotations
@@ -172,22 +179,32 @@ def snapshots(p_top: float, only: int | None, gaits: int = 0) -> None:
 Recipe = str | ReductionPreset | None  # a preset's name, an ad hoc recipe (variant), or None: the tolerances
 
 
-def variant(leg_mode_tol: float, disk_mode_tol: float, leg_hyper_tol: float, disk_hyper_tol: float) -> ReductionPreset:
-    """An unregistered recipe with separate leg and disk tolerances, from the hypercube snapshots only
-    (its cache key holds its name and both recipes, like a preset's)."""
-    name = f"variant_leg{leg_mode_tol:g}_{leg_hyper_tol:g}_disk{disk_mode_tol:g}_{disk_hyper_tol:g}"
-    return ReductionPreset(name, "bench/soft_fem/refined_mesh.py variant", leg=PartRecipe(leg_mode_tol, leg_hyper_tol),
-                           disk=PartRecipe(disk_mode_tol, disk_hyper_tol))
+def variant(leg_mode_tol: float, disk_mode_tol: float, leg_hyper_tol: float, disk_hyper_tol: float,
+            gaits: int = 0, ecsw_states: int = 120) -> ReductionPreset:
+    """An unregistered recipe with separate leg and disk tolerances, from the hypercube snapshots and
+    the first ``gaits`` random gaits' (its cache key holds its name and recipes, like a preset's)."""
+    name = (f"variant_leg{leg_mode_tol:g}_{leg_hyper_tol:g}_disk{disk_mode_tol:g}_{disk_hyper_tol:g}"
+            + (f"_gaits{gaits}" if gaits else "") + (f"_states{ecsw_states}" if ecsw_states != 120 else ""))
+    return ReductionPreset(name, "bench/soft_fem/refined_mesh.py variant",
+                           leg=PartRecipe(leg_mode_tol, leg_hyper_tol, ecsw_states),
+                           disk=PartRecipe(disk_mode_tol, disk_hyper_tol, ecsw_states), gait_snapshots=gaits)
+
+
+def _cached_snapshots(name: str, p_top: float, stage: str) -> dict:
+    path = cache_dir() / f"{name}{snapshot_tag(REFINED, p_top)}.npz"
+    if not path.exists():
+        raise SystemExit(f"{path} is missing: run --stage {stage} --p-top {p_top:g} first")
+    with np.load(path) as z:
+        return {"leg": z["leg"], "disk": z["disk"]}
 
 
 def build_variant(p_top: float, recipe: ReductionPreset) -> None:
-    """Build an ad hoc recipe from the cached refined hypercube snapshots (``--stage snapshots``)."""
-    path = cache_dir() / f"snapshots_default{snapshot_tag(REFINED, p_top)}.npz"
-    if not path.exists():
-        raise SystemExit(f"{path} is missing: run --stage snapshots --p-top {p_top:g} first")
-    with np.load(path) as z:
-        snaps = {"leg": z["leg"], "disk": z["disk"]}
-    build_preset(recipe, REFINED, p_top, snapshots=snaps)
+    """Build an ad hoc recipe from the cached refined snapshots (``--stage snapshots`` and, for gaits,
+    ``--stage gait_snapshots --gaits N``)."""
+    gaits = recipe.gait_snapshots
+    build_preset(recipe, REFINED, p_top, snapshots=_cached_snapshots("snapshots_default", p_top, "snapshots"),
+                 gait_snapshots=_cached_snapshots(f"snapshots_gaits_{gaits}", p_top, f"gait_snapshots --gaits {gaits}")
+                 if gaits else None)
 
 
 def _reductions(p_top: float, mode_tol: float, hyper_tol: float, preset: Recipe):
@@ -367,12 +384,17 @@ def main() -> None:
     ap.add_argument("--disk-mode-tol", type=float, default=None)
     ap.add_argument("--leg-hyper-tol", type=float, default=None)
     ap.add_argument("--disk-hyper-tol", type=float, default=None)
+    ap.add_argument("--gaits", type=int, default=None,
+                    help="gait_snapshots: how many of the random gaits (default: the accurate preset's 10); a "
+                         "variant: its hypercube snapshots plus these gaits' (default none)")
+    ap.add_argument("--ecsw-states", type=int, default=120, help="a variant: ECSW training states of each part")
     a = ap.parse_args()
     parts = (a.leg_mode_tol, a.disk_mode_tol, a.leg_hyper_tol, a.disk_hyper_tol)
     recipe: Recipe = a.preset
     if any(v is not None for v in parts) or a.stage == "build_variant":
         recipe = variant(*(v if v is not None else d for v, d in zip(parts, (a.mode_tol, a.mode_tol, a.hyper_tol,
-                                                                             a.hyper_tol))))
+                                                                             a.hyper_tol))),
+                         gaits=a.gaits or 0, ecsw_states=a.ecsw_states)
     p_top = a.p_top if a.p_top is not None else (343.5 if a.stage == "ramp" else 240.0)
     run = {
         "cost": lambda: cost(a.steps),
@@ -381,7 +403,7 @@ def main() -> None:
         "full": lambda: full(p_top, a.seconds or 6.0, a.only),
         "snapshots": lambda: snapshots(p_top, None if a.only is None else int(a.only)),
         "gait_snapshots": lambda: snapshots(p_top, None if a.only is None else int(a.only),
-                                            get_preset("accurate").gait_snapshots),
+                                            a.gaits or get_preset("accurate").gait_snapshots),
         "accuracy": lambda: accuracy(p_top, a.seconds or 6.0, a.mode_tol, a.hyper_tol, recipe),
         "speed": lambda: speed(p_top, a.seconds or 1.0, a.mode_tol, a.hyper_tol, recipe, a.only),
         "growth": lambda: growth(p_top, a.seconds or 20.0, a.mode_tol, a.hyper_tol, recipe),

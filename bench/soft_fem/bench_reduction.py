@@ -141,14 +141,17 @@ def run_full(seconds: float, tie: str = "nodes", geom: LegGeometry = DEFAULT_LEG
 
 def run_reduced(seconds: float, mode_tol: float, hyper_tol: float, tangent_every: int = 1,
                 geom: LegGeometry = DEFAULT_LEG, p_top: float = 343.5,
-                preset: str | ReductionPreset | None = None) -> dict:
-    """The four animations on a cached reduction (of ``preset`` if given, else of the tolerances), at
-    the pressure map whose top is ``p_top`` (see :func:`animations`): per animation its frames, wall
-    and CPU seconds (model construction and recording included) and the sizes of both reductions."""
+                preset: str | ReductionPreset | None = None, only: str | None = None) -> dict:
+    """The four animations (or ``only`` that one) on a cached reduction (of ``preset`` if given, else of
+    the tolerances), at the pressure map whose top is ``p_top`` (see :func:`animations`): per animation
+    its frames, wall and CPU seconds (model construction and recording included) and the sizes of both
+    reductions."""
     recipe = get_preset(preset) if isinstance(preset, str) else preset
     leg, dsk = load_reductions(geom, mode_tol, hyper_tol, p_top, recipe)
     out = {}
     for name, (design, nreg, targets) in animations(seconds, p_top).items():
+        if only and name != only:
+            continue
         t0, c0 = time.time(), time.process_time()
         res = animate(design, nreg, targets, seconds, geom, SimParams(tangent_every=tangent_every),
                       rate=p_top / 343.5 * RATE, every=5, model_cls=ReducedModel, leg_reduction=leg,

@@ -87,9 +87,10 @@ REFINED = LegGeometry(refine=2)
 RESULTS = Path(__file__).resolve().parent / "results" / "refined_mesh.json"
 
 
-def _record(key: str, value) -> None:
+def _record(key: str, value, merge: bool = False) -> None:
+    """Write ``value`` under ``key`` of the results file (``merge``: into the dict already there)."""
     report = json.loads(RESULTS.read_text()) if RESULTS.exists() else {}
-    report[key] = value
+    report[key] = report.get(key, {}) | value if merge else value
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
     RESULTS.write_text(json.dumps(report, indent=2))
 
@@ -262,25 +263,27 @@ def speed(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, prese
                       "seconds": seconds, "load": os.getloadavg()[0]}
         print(f"{name}: full {cpus[0]:.1f} s, reduced {cpus[1]:.2f} s CPU for {seconds:g} s -> "
               f"{cpus[0] / cpus[1]:.0f}x (load {os.getloadavg()[0]:.2f})", flush=True)
-    key = f"speed_{seconds:g}s_{_label(p_top, mode_tol, hyper_tol, preset)}"
-    _record(key, (json.loads(RESULTS.read_text()).get(key, {}) if RESULTS.exists() else {}) | rows)
+    _record(f"speed_{seconds:g}s_{_label(p_top, mode_tol, hyper_tol, preset)}", rows, merge=True)
 
 
 GROWTH_HORIZONS = (1.0, 2.0, 4.0, 6.0, 10.0, 15.0, 20.0)
 GROWTH_FIGURE = RESULTS.parent / "refined_error_growth.png"
 
 
-def growth(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, preset: Recipe) -> None:
+def growth(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, preset: Recipe,
+           only: str | None = None) -> None:
     """How a reduction's error builds up over the cached ``seconds``-long full runs: the criterion's
     relative RMS node error and crawl distance at shorter horizons (a prefix of a run is the shorter run
     for every animation but the Hamiltonian one, whose holds scale with its length), each 1-s window's
     RMS error (mm), the whole run's error without horizontal drift / rigid motion, and the disk's and
     the legs' shares of the squared error. Figure: ``refined_error_growth.png``."""
-    red = br.run_reduced(seconds, mode_tol, hyper_tol, geom=REFINED, p_top=p_top, preset=preset)
+    red = br.run_reduced(seconds, mode_tol, hyper_tol, geom=REFINED, p_top=p_top, preset=preset, only=only)
     frame_dt = 5 * SimParams().dt
     leg, dsk = _reductions(p_top, mode_tol, hyper_tol, preset)
     rows = {}
     for name, (design, _, _) in br.animations(seconds).items():
+        if name not in red:
+            continue
         if not _full_path(name, seconds, p_top).exists():
             print(f"{name}: no full-order run yet (--stage full --p-top {p_top:g} --seconds {seconds:g} --only {name})")
             continue
@@ -306,7 +309,7 @@ def growth(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, pres
               + f"; without rigid motion {rows[name]['split']['rel_rms_without_rigid_motion'] * 100:.2f}%, "
               f"disk share {rows[name]['disk_share_of_squared_error'] * 100:.0f}%, "
               f"distance error {h['distance_rel_err'] * 100:.1f}%", flush=True)
-    _record(f"growth_{seconds:g}s_{_label(p_top, mode_tol, hyper_tol, preset)}", rows)
+    _record(f"growth_{seconds:g}s_{_label(p_top, mode_tol, hyper_tol, preset)}", rows, merge=True)
     _plot_growth(rows, f"{_label(p_top, mode_tol, hyper_tol, preset)}, refined mesh, {seconds:g}-s runs")
 
 
@@ -375,7 +378,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=40)
     ap.add_argument("--p-top", type=float, default=None, help="sim kPa of real 90 kPa (ramp: 343.5; others: 240)")
     ap.add_argument("--seconds", type=float, default=None, help="simulated s (ramp 1.5, full 6, speed 1)")
-    ap.add_argument("--only", default=None, help="full/speed: one animation; snapshots: one design index")
+    ap.add_argument("--only", default=None, help="full/speed/growth: one animation; snapshots: one design index")
     ap.add_argument("--mode-tol", type=float, default=0.0032)
     ap.add_argument("--hyper-tol", type=float, default=0.001)
     ap.add_argument("--preset", default=None, help="accuracy/speed: a reduction preset instead of the tolerances")
@@ -406,7 +409,7 @@ def main() -> None:
                                             a.gaits or get_preset("accurate").gait_snapshots),
         "accuracy": lambda: accuracy(p_top, a.seconds or 6.0, a.mode_tol, a.hyper_tol, recipe),
         "speed": lambda: speed(p_top, a.seconds or 1.0, a.mode_tol, a.hyper_tol, recipe, a.only),
-        "growth": lambda: growth(p_top, a.seconds or 20.0, a.mode_tol, a.hyper_tol, recipe),
+        "growth": lambda: growth(p_top, a.seconds or 20.0, a.mode_tol, a.hyper_tol, recipe, a.only),
         "build_variant": lambda: build_variant(p_top, recipe),
     }
     run[a.stage]()

@@ -309,8 +309,10 @@ def growth(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, pres
               + f"; without rigid motion {rows[name]['split']['rel_rms_without_rigid_motion'] * 100:.2f}%, "
               f"disk share {rows[name]['disk_share_of_squared_error'] * 100:.0f}%, "
               f"distance error {h['distance_rel_err'] * 100:.1f}%", flush=True)
-    _record(f"growth_{seconds:g}s_{_label(p_top, mode_tol, hyper_tol, preset)}", rows, merge=True)
-    _plot_growth(rows, f"{_label(p_top, mode_tol, hyper_tol, preset)}, refined mesh, {seconds:g}-s runs")
+    label = _label(p_top, mode_tol, hyper_tol, preset)
+    key = f"growth_{seconds:g}s_{label}"
+    _record(key, rows, merge=True)
+    _plot_growth(json.loads(RESULTS.read_text())[key], f"{label}, refined mesh, {seconds:g}-s runs")
 
 
 def _plot_growth(rows: dict, title: str) -> None:

@@ -33,7 +33,7 @@ runs (relative RMS node error, 6-s crawl distance, CPU of the reduced runs again
 CPU), ``speed`` times full and reduced order back to back in one process on the first ``--seconds`` of
 each animation (the steps only, after three untimed ones), ``growth`` shows how the error builds up
 over a long run (its error at shorter horizons, second by second, without rigid motion, the disk's
-share; figure ``refined_error_growth.png``). ``build_variant`` builds an unregistered recipe with
+share; figure ``refined_error_growth_<seconds>s_<reduction>.png``). ``build_variant`` builds an unregistered recipe with
 separate leg and disk tolerances from the cached snapshots (hypercube, plus the first ``--gaits`` random
 gaits); the same ``--leg-mode-tol ...`` flags select it in ``accuracy``, ``speed`` and ``growth``.
 Results: ``bench/soft_fem/results/refined_mesh.json``.
@@ -267,7 +267,6 @@ def speed(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, prese
 
 
 GROWTH_HORIZONS = (1.0, 2.0, 4.0, 6.0, 10.0, 15.0, 20.0)
-GROWTH_FIGURE = RESULTS.parent / "refined_error_growth.png"
 
 
 def growth(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, preset: Recipe,
@@ -276,7 +275,7 @@ def growth(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, pres
     relative RMS node error and crawl distance at shorter horizons (a prefix of a run is the shorter run
     for every animation but the Hamiltonian one, whose holds scale with its length), each 1-s window's
     RMS error (mm), the whole run's error without horizontal drift / rigid motion, and the disk's and
-    the legs' shares of the squared error. Figure: ``refined_error_growth.png``."""
+    the legs' shares of the squared error. Figure: ``results/refined_error_growth_<seconds>s_<label>.png``."""
     red = br.run_reduced(seconds, mode_tol, hyper_tol, geom=REFINED, p_top=p_top, preset=preset, only=only)
     frame_dt = 5 * SimParams().dt
     leg, dsk = _reductions(p_top, mode_tol, hyper_tol, preset)
@@ -312,10 +311,11 @@ def growth(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, pres
     label = _label(p_top, mode_tol, hyper_tol, preset)
     key = f"growth_{seconds:g}s_{label}"
     _record(key, rows, merge=True)
-    _plot_growth(json.loads(RESULTS.read_text())[key], f"{label}, refined mesh, {seconds:g}-s runs")
+    _plot_growth(json.loads(RESULTS.read_text())[key], f"{label}, refined mesh, {seconds:g}-s runs",
+                 RESULTS.parent / f"refined_error_growth_{seconds:g}s_{label}.png")
 
 
-def _plot_growth(rows: dict, title: str) -> None:
+def _plot_growth(rows: dict, title: str, path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -332,8 +332,8 @@ def _plot_growth(rows: dict, title: str) -> None:
     ax1.legend(fontsize=7)
     fig.suptitle(title, fontsize=9)
     fig.tight_layout()
-    fig.savefig(GROWTH_FIGURE, dpi=110)
-    print(f"wrote {GROWTH_FIGURE}")
+    fig.savefig(path, dpi=110)
+    print(f"wrote {path}")
 
 
 def ramp(seconds: float = 1.5, p_top: float = 343.5) -> None:

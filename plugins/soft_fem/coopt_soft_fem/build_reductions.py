@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from coopt_core.errors import CooptError
-from coopt_soft_fem.fem.mesh import LegGeometry
+from coopt_soft_fem.fem.mesh import LegGeometry, check_pressure_top
 from coopt_soft_fem.reduction.build import (
     DEFAULT_P_MAX,
     build_preset,
@@ -67,6 +67,11 @@ def main(argv: list[str] | None = None) -> int:
     if not args.p_max > 0:
         print(f"build_reductions: error: --p-max must be a positive simulated pressure (kPa); got {args.p_max!r}.",
               file=sys.stderr)
+        return 2
+    try:
+        check_pressure_top(geom, args.p_max, f"--p-max {args.p_max:g}")
+    except CooptError as err:
+        print(f"build_reductions: error: {err}", file=sys.stderr)
         return 2
     tag = snapshot_tag(geom, args.p_max)
     t0 = time.time()

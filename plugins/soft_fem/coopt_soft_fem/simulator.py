@@ -13,7 +13,7 @@ from coopt_core.simulator import EpisodicSimulator
 from coopt_core.task import Task
 from coopt_soft_fem.env import CrawlerEnv, PressureMap
 from coopt_soft_fem.fem.contact import ContactParams
-from coopt_soft_fem.fem.mesh import LegGeometry
+from coopt_soft_fem.fem.mesh import LegGeometry, check_pressure_top
 from coopt_soft_fem.fem.model import FullModel
 from coopt_soft_fem.fem.reduced import ReducedModel, check_row_precision
 from coopt_soft_fem.fem.robot import crawler_scene
@@ -75,6 +75,8 @@ class SoftFemSimulator(EpisodicSimulator):
             self.pressure_map = PressureMap(tuple(pm["real"]), tuple(pm["sim"]))
         except (KeyError, TypeError, ValueError):
             raise ConfigError(f"sim.pressure_map must be {{real: [a, b], sim: [c, d]}}; got {pm!r}.") from None
+        check_pressure_top(self.geom, float(self.pressure_map(np.array([p_max]))[0]),
+                           f"sim.pressure_map (at sim.p_max {p_max:g} real kPa)")
         self.mode = mode
         self.mode_tol, self.hyper_tol = float(mode_tol), float(hyper_tol)
         self.params = SimParams(dt=dt, rayleigh_mass=rayleigh_mass, rayleigh_stiffness=rayleigh_stiffness,

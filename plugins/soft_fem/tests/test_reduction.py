@@ -260,6 +260,8 @@ def test_build_command_rejects_an_unknown_preset(capsys):
     assert "--preset 'acurate' is not a reduction preset. Did you mean 'accurate'?" in err and "Traceback" not in err
     assert main(["--refine", "0"]) == 2
     assert "'refine' must be an integer >= 1" in capsys.readouterr().err
+    assert main(["--refine", "2"]) == 2  # at the default map's top, which the refined leg does not hold
+    assert "--p-max 343.5 puts the top pressure at 343.5 sim kPa" in capsys.readouterr().err
     assert main(["--p-max", "-5"]) == 2
     assert "--p-max must be a positive simulated pressure (kPa); got -5.0" in capsys.readouterr().err
 
@@ -405,12 +407,12 @@ def test_missing_reduction_names_the_command_that_builds_it(tmp_path, monkeypatc
     """A refined mesh has no shipped reduction: the error names the build command with ``--refine``;
     another geometry is pointed to the Python call."""
     monkeypatch.setenv("COOPT_SOFT_FEM_CACHE", str(tmp_path))
-    with pytest.raises(ConfigError, match=r"build_reductions --mode-tol 0.0032 --hyper-tol 0.001 --refine 2'"):
-        B.load_reductions(M.LegGeometry(refine=2))
-    with pytest.raises(ConfigError, match=r"build_reductions --preset accurate --refine 2'"):
-        B.load_reductions(M.LegGeometry(refine=2), preset=get_preset("accurate"))
-    with pytest.raises(ConfigError, match=r"--hyper-tol 0.001 --refine 2 --p-max 240'"):
+    with pytest.raises(ConfigError, match=r"--mode-tol 0.0032 --hyper-tol 0.001 --refine 2 --p-max 240'"):
         B.load_reductions(M.LegGeometry(refine=2), p_max=240.0)
+    with pytest.raises(ConfigError, match=r"build_reductions --preset accurate --refine 2 --p-max 250'"):
+        B.load_reductions(M.LegGeometry(refine=2), p_max=250.0, preset=get_preset("accurate"))
+    with pytest.raises(ConfigError, match=r"p_max 343.5 puts the top pressure at 343.5 sim kPa, but the refined leg"):
+        B.load_reductions(M.LegGeometry(refine=2))
     with pytest.raises(ConfigError, match=r"for this geometry call .*build_reductions\(geom, ...\) from Python"):
         B.load_reductions(TINY)
 

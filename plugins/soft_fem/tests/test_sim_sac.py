@@ -122,6 +122,10 @@ def test_bad_parameters_raise():
         SoftFemSimulator(leg={"refine": 0})
     with pytest.raises(ConfigError, match="pressure_map"):
         SoftFemSimulator(pressure_map={"real": [1]})
+    with pytest.raises(ConfigError, match=r"top pressure at 343.5 sim kPa, but the refined leg .* above about 260"):
+        SoftFemSimulator(leg={"refine": 2})
+    refined = SoftFemSimulator(leg={"refine": 2}, pressure_map={"real": [10, 90], "sim": [20.61, 240]})
+    assert refined.geom.refine == 2
     assert PressureMap()(np.array([10.0, 90.0, 0.0])).tolist() == pytest.approx([29.5, 343.5, 0.0])
 
 

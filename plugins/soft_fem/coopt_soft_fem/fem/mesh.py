@@ -337,6 +337,31 @@ class LegGeometry:
 DEFAULT_LEG = LegGeometry()
 """The default leg (frozen, safe to share)."""
 
+REFINED_LEG_TOP_KPA = 260.0
+"""The highest simulated pressure measured to hold on the default leg at ``refine=2`` (clamped, ramped at
+the rate limit and held: 260 sim kPa settles with its smallest element at 0.40 of its rest volume, 280
+inverts an element of a partition after 1.4 s; docs/soft_fem_results.md, session 12)."""
+
+
+def check_pressure_top(geom: LegGeometry, p_top: float, setting: str) -> None:
+    """Refuse a top pressure the leg is known not to hold.
+
+    Args:
+        geom: The leg.
+        p_top: Simulated pressure (kPa) of the pressure map's top.
+        setting: What sets ``p_top``, for the message (e.g. ``"sim.pressure_map"``).
+
+    Raises:
+        ConfigError: The default leg at ``refine=2`` above :data:`REFINED_LEG_TOP_KPA`.
+    """
+    if geom.refine == 2 and p_top > REFINED_LEG_TOP_KPA and geom == LegGeometry(refine=2):
+        raise ConfigError(
+            f"{setting} puts the top pressure at {p_top:g} sim kPa, but the refined leg (refine=2) inverts "
+            f"elements above about {REFINED_LEG_TOP_KPA:g} sim kPa (held at 280 an element of a partition "
+            "inverts after 1.4 s). Use a map whose real 90 kPa is at most that, e.g. "
+            "sim.pressure_map={real: [10, 90], sim: [20.61, 240]} (the default map scaled by 240/343.5; "
+            "build_reductions --refine 2 --p-max 240), the one the shipped refined reduction is built for.")
+
 SILICONE = Material(1160.0, 0.2)
 PAPER = Material(2320.0, 0.49)
 DISK_MATERIAL = Material(5000.0, 0.3)

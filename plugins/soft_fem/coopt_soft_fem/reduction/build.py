@@ -18,7 +18,7 @@ import numpy as np
 
 from coopt_core.errors import ConfigError
 from coopt_soft_fem.env import PressureMap
-from coopt_soft_fem.fem.mesh import DEFAULT_LEG, LegGeometry
+from coopt_soft_fem.fem.mesh import DEFAULT_LEG, LegGeometry, check_pressure_top
 from coopt_soft_fem.fem.robot import crawler_meshes
 from coopt_soft_fem.fem.scene import SimParams
 from coopt_soft_fem.reduction.ecsw import ecsw
@@ -198,8 +198,10 @@ def load_reductions(geom: LegGeometry = DEFAULT_LEG, mode_tol: float = 0.0032, h
     """Load cached (or packaged) leg and disk reductions (of ``preset`` if given, else of the tolerances).
 
     Raises:
-        ConfigError: If none was built for these meshes and tolerances, with the command that builds it.
+        ConfigError: If none was built for these meshes and tolerances, with the command that builds it,
+            or if the leg is known not to hold ``p_max``.
     """
+    check_pressure_top(geom, p_max, f"p_max {p_max:g}")
     key = reduction_key(geom, 0.0, 0.0, p_max, preset) if preset else reduction_key(geom, mode_tol, hyper_tol, p_max)
     for folder in (cache_dir(), PACKAGED):
         paths = [folder / f"{key}_{n}.npz" for n in ("leg", "disk")]

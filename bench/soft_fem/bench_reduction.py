@@ -19,6 +19,7 @@ e.g. ``--stage full --seconds 20`` for the 20-s crawl distances) and ``fig58.png
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import time
@@ -39,6 +40,13 @@ OUT = Path(__file__).resolve().parent / "results"
 PMAP = PressureMap()
 RATE = 150.0 * PMAP.slope  # simulated kPa/s
 FWD = np.array([np.cos(np.radians(22.5)), np.sin(np.radians(22.5))])
+
+
+PERTURBATIONS = {  # name: full-order parameters a hair away from the defaults
+    "gravity_1e-6": dataclasses.replace(SimParams(), gravity=(0.0, 0.0, -9800.0 * (1 + 1e-6))),
+    "friction_1e-3": dataclasses.replace(SimParams(), contact=dataclasses.replace(SimParams().contact,
+                                                                                  friction=1.2 * (1 + 1e-3))),
+}
 
 
 def animations(seconds: float, p_top: float = 343.5):

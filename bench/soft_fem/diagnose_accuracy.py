@@ -376,11 +376,7 @@ def distances_20s() -> dict[str, dict]:
     return out
 
 
-PERTURBATIONS = {  # name: full-order parameters a hair away from the defaults
-    "gravity_1e-6": dataclasses.replace(SimParams(), gravity=(0.0, 0.0, -9800.0 * (1 + 1e-6))),
-    "friction_1e-3": dataclasses.replace(SimParams(), contact=dataclasses.replace(SimParams().contact,
-                                                                                  friction=1.2 * (1 + 1e-3))),
-}
+PERTURBATIONS = br.PERTURBATIONS
 
 
 def sensitivity(name: str, seconds: float = 6.0) -> dict:

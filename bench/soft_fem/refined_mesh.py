@@ -57,7 +57,7 @@ import bench_reduction as br  # noqa: E402
 from coopt_soft_fem.fem.mesh import LegGeometry, pneunet_leg  # noqa: E402
 from coopt_soft_fem.fem.model import FullModel  # noqa: E402
 from coopt_soft_fem.fem.reduced import ReducedModel  # noqa: E402
-from coopt_soft_fem.fem.robot import crawler_scene  # noqa: E402
+from coopt_soft_fem.fem.robot import crawler_meshes, crawler_scene  # noqa: E402
 from coopt_soft_fem.fem.scene import Part, Scene, SimParams  # noqa: E402
 from coopt_soft_fem.reduction.build import (  # noqa: E402
     SNAPSHOT_DESIGNS,
@@ -95,16 +95,17 @@ def _record(key: str, value, merge: bool = False) -> None:
     RESULTS.write_text(json.dumps(report, indent=2))
 
 
-def _full_path(name: str, seconds: float, p_top: float) -> Path:
-    return cache_dir() / f"refined_full_{seconds:g}s{snapshot_tag(REFINED, p_top)}_{name}.npz"
+def _full_path(name: str, seconds: float, p_top: float, perturb: str | None = None) -> Path:
+    suffix = f"_{perturb}" if perturb else ""
+    return cache_dir() / f"refined_full_{seconds:g}s{snapshot_tag(REFINED, p_top)}_{name}{suffix}.npz"
 
 
 def _resumable_full_run(design, nreg: int, targets, seconds: float, rate: float, checkpoint: Path,
-                        every: int = 5, checkpoint_every: int = 100) -> dict:
+                        every: int = 5, checkpoint_every: int = 100, params: SimParams | None = None) -> dict:
     """:func:`animate` at full order on the refined mesh, checkpointed every ``checkpoint_every`` steps
     to ``checkpoint`` (state, rate-limited pressures, recorded frames, CPU so far) and resumed from it,
     so that a run of hours survives the end of a session. Same steps and records as :func:`animate`."""
-    scene = crawler_scene(design, REFINED, SimParams())
+    scene = crawler_scene(design, REFINED, params or SimParams())
     scene.n_regulators = nreg
     model = FullModel(scene)
     h, steps = scene.params.dt, int(round(seconds / scene.params.dt))
@@ -132,15 +133,18 @@ def _resumable_full_run(design, nreg: int, targets, seconds: float, rate: float,
             "reason": model.reason, "cpu_s": cpu_before + time.process_time() - c0}
 
 
-def full(p_top: float, seconds: float, only: str | None) -> None:
+def full(p_top: float, seconds: float, only: str | None, perturb: str | None = None) -> None:
     """Full-order test animations of the refined crawler at the scaled map (cached, one file each;
-    checkpointed, so an interrupted run resumes where it stopped)."""
+    checkpointed, so an interrupted run resumes where it stopped), with the parameters of
+    :data:`bench_reduction.PERTURBATIONS` ``[perturb]`` if given."""
     k = p_top / 343.5
+    params = br.PERTURBATIONS[perturb] if perturb else None
     for name, (design, nreg, targets) in br.animations(seconds, p_top).items():
-        path = _full_path(name, seconds, p_top)
+        path = _full_path(name, seconds, p_top, perturb)
         if (only and name != only) or path.exists():
             continue
-        res = _resumable_full_run(design, nreg, targets, seconds, k * br.RATE, path.with_suffix(".checkpoint.npz"))
+        res = _resumable_full_run(design, nreg, targets, seconds, k * br.RATE, path.with_suffix(".checkpoint.npz"),
+                                  params=params)
         meta = {"cpu_s": res["cpu_s"], "unstable": bool(res["unstable"]), "reason": res["reason"]}
         path.parent.mkdir(parents=True, exist_ok=True)
         np.savez_compressed(path, positions=res["positions"], centre=res["centre"], meta=np.array(json.dumps(meta)))
@@ -223,11 +227,9 @@ def accuracy(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, pr
     red = br.run_reduced(seconds, mode_tol, hyper_tol, geom=REFINED, p_top=p_top, preset=preset)
     rows = {}
     for name in br.animations(seconds):
-        if not _full_path(name, seconds, p_top).exists():
-            print(f"{name}: no full-order run yet (--stage full --p-top {p_top:g} --seconds {seconds:g} --only {name})")
+        ref = _load_full(name, seconds, p_top)
+        if ref is None:
             continue
-        with np.load(_full_path(name, seconds, p_top)) as z:
-            ref = {"positions": z["positions"], "centre": z["centre"]} | json.loads(str(z["meta"]))
         met = br.metrics(ref, red[name])
         met.update(full_cpu_s=ref["cpu_s"], reduced_cpu_s=red[name]["cpu"],
                    cpu_ratio=ref["cpu_s"] / red[name]["cpu"],
@@ -269,50 +271,79 @@ def speed(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, prese
 GROWTH_HORIZONS = (1.0, 2.0, 4.0, 6.0, 10.0, 15.0, 20.0)
 
 
-def growth(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, preset: Recipe,
-           only: str | None = None) -> None:
-    """How a reduction's error builds up over the cached ``seconds``-long full runs: the criterion's
-    relative RMS node error and crawl distance at shorter horizons (a prefix of a run is the shorter run
-    for every animation but the Hamiltonian one, whose holds scale with its length), each 1-s window's
-    RMS error (mm), the whole run's error without horizontal drift / rigid motion, and the disk's and
-    the legs' shares of the squared error. Figure: ``results/refined_error_growth_<seconds>s_<label>.png``."""
-    red = br.run_reduced(seconds, mode_tol, hyper_tol, geom=REFINED, p_top=p_top, preset=preset, only=only)
+def _load_full(name: str, seconds: float, p_top: float, perturb: str | None = None) -> dict | None:
+    path = _full_path(name, seconds, p_top, perturb)
+    if not path.exists():
+        print(f"{name}: no full-order run yet (--stage full --p-top {p_top:g} --seconds {seconds:g} --only {name}"
+              + (f" --perturb {perturb}" if perturb else "") + ")")
+        return None
+    with np.load(path) as z:
+        return {"positions": z["positions"], "centre": z["centre"]} | json.loads(str(z["meta"]))
+
+
+def compare_over_time(name: str, ref: dict, other: dict, seconds: float) -> dict:
+    """How ``other``'s frames drift from ``ref``'s (both ``{"positions", "centre"}``, ``seconds`` long):
+    the criterion's relative RMS node error and crawl distance at shorter horizons (a prefix of a run is
+    the shorter run for every animation but the Hamiltonian one, whose holds scale with its length),
+    each 1-s window's RMS error (mm), the whole run's error without horizontal drift / rigid motion,
+    and the disk's share of the squared error. Prints a line."""
     frame_dt = 5 * SimParams().dt
-    leg, dsk = _reductions(p_top, mode_tol, hyper_tol, preset)
-    rows = {}
-    for name, (design, _, _) in br.animations(seconds).items():
-        if name not in red:
-            continue
-        if not _full_path(name, seconds, p_top).exists():
-            print(f"{name}: no full-order run yet (--stage full --p-top {p_top:g} --seconds {seconds:g} --only {name})")
-            continue
-        with np.load(_full_path(name, seconds, p_top)) as z:
-            ref = {"positions": z["positions"], "centre": z["centre"]}
-        n = min(len(ref["positions"]), len(red[name]["positions"]))
-        xf, xr = ref["positions"][:n], red[name]["positions"][:n]
-        horizons = {}
-        for t in sorted({h for h in GROWTH_HORIZONS if h < seconds} | {seconds}):
-            k = int(round(t / frame_dt))
-            m = br.metrics({key: v[:k] for key, v in ref.items()}, {key: red[name][key][:k] for key in ref})
-            horizons[f"{t:g}"] = {key: m[key] for key in ("rel_rms", "distance_full_cm", "distance_reduced_cm",
-                                                          "distance_rel_err")}
-        sq = np.sum((xf - xr) ** 2, axis=2)
-        per_window = int(round(1.0 / frame_dt))
-        windows = [float(np.sqrt(sq[i:i + per_window].mean())) for i in range(0, n - per_window + 1, per_window)]
-        disk_nodes = crawler_scene(design, REFINED, SimParams(), leg, dsk).parts[0].mesh.num_nodes
-        rows[name] = {"horizons": horizons, "window_rms_mm": windows, "split": br.error_split(xf, xr),
-                      "disk_share_of_squared_error": float(sq[:, :disk_nodes].sum() / sq.sum())}
-        h = horizons[f"{seconds:g}"]
-        print(f"{name}: node error by horizon " + ", ".join(f"{t} s {v['rel_rms'] * 100:.2f}%"
-                                                          for t, v in horizons.items())
-              + f"; without rigid motion {rows[name]['split']['rel_rms_without_rigid_motion'] * 100:.2f}%, "
-              f"disk share {rows[name]['disk_share_of_squared_error'] * 100:.0f}%, "
-              f"distance error {h['distance_rel_err'] * 100:.1f}%", flush=True)
-    label = _label(p_top, mode_tol, hyper_tol, preset)
+    n = min(len(ref["positions"]), len(other["positions"]))
+    xf, xr = ref["positions"][:n], other["positions"][:n]
+    horizons = {}
+    for t in sorted({h for h in GROWTH_HORIZONS if h < seconds} | {seconds}):
+        k = int(round(t / frame_dt))
+        m = br.metrics({key: ref[key][:k] for key in ("positions", "centre")},
+                       {key: other[key][:k] for key in ("positions", "centre")})
+        horizons[f"{t:g}"] = {key: m[key] for key in ("rel_rms", "distance_full_cm", "distance_reduced_cm",
+                                                      "distance_rel_err")}
+    sq = np.sum((xf - xr) ** 2, axis=2)
+    per_window = int(round(1.0 / frame_dt))
+    disk_nodes = crawler_meshes(REFINED)[1].num_nodes
+    row = {"horizons": horizons,
+           "window_rms_mm": [float(np.sqrt(sq[i:i + per_window].mean())) for i in range(0, n - per_window + 1,
+                                                                                       per_window)],
+           "split": br.error_split(xf, xr), "disk_share_of_squared_error": float(sq[:, :disk_nodes].sum() / sq.sum())}
+    print(f"{name}: node error by horizon " + ", ".join(f"{t} s {v['rel_rms'] * 100:.2f}%" for t, v in horizons.items())
+          + f"; without rigid motion {row['split']['rel_rms_without_rigid_motion'] * 100:.2f}%, "
+          f"disk share {row['disk_share_of_squared_error'] * 100:.0f}%, "
+          f"distance error {horizons[f'{seconds:g}']['distance_rel_err'] * 100:.1f}%", flush=True)
+    return row
+
+
+def _record_growth(label: str, seconds: float, rows: dict, what: str) -> None:
     key = f"growth_{seconds:g}s_{label}"
     _record(key, rows, merge=True)
-    _plot_growth(json.loads(RESULTS.read_text())[key], f"{label}, refined mesh, {seconds:g}-s runs",
+    _plot_growth(json.loads(RESULTS.read_text())[key], f"{what}, refined mesh, {seconds:g}-s runs",
                  RESULTS.parent / f"refined_error_growth_{seconds:g}s_{label}.png")
+
+
+def growth(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, preset: Recipe,
+           only: str | None = None) -> None:
+    """How a reduction's error builds up over the cached ``seconds``-long full runs
+    (:func:`compare_over_time`). Figure: ``results/refined_error_growth_<seconds>s_<label>.png``."""
+    red = br.run_reduced(seconds, mode_tol, hyper_tol, geom=REFINED, p_top=p_top, preset=preset, only=only)
+    rows = {}
+    for name in red:
+        ref = _load_full(name, seconds, p_top)
+        if ref is not None:
+            rows[name] = compare_over_time(name, ref, red[name], seconds)
+    label = _label(p_top, mode_tol, hyper_tol, preset)
+    _record_growth(label, seconds, rows, label)
+
+
+def sensitivity(p_top: float, seconds: float, perturb: str, only: str | None = None) -> None:
+    """The full model against itself with :data:`bench_reduction.PERTURBATIONS` ``[perturb]`` (both cached
+    full runs, ``--stage full [--perturb NAME]``), compared as :func:`growth` compares a reduction: the
+    error no reduced model can be expected to beat, horizon by horizon."""
+    rows = {}
+    for name in br.animations(seconds):
+        if only and name != only:
+            continue
+        ref, other = _load_full(name, seconds, p_top), _load_full(name, seconds, p_top, perturb)
+        if ref is not None and other is not None:
+            rows[name] = compare_over_time(name, ref, other, seconds)
+    _record_growth(f"p{p_top:g}_full_order_{perturb}", seconds, rows, f"full order against full order with {perturb}")
 
 
 def _plot_growth(rows: dict, title: str, path: Path) -> None:
@@ -375,7 +406,7 @@ def rig() -> None:
 def main() -> None:
     ap = argparse.ArgumentParser()
     stages = ("cost", "ramp", "rig", "full", "snapshots", "gait_snapshots", "accuracy", "speed", "growth",
-              "build_variant")
+              "sensitivity", "build_variant")
     ap.add_argument("--stage", choices=stages, required=True)
     ap.add_argument("--steps", type=int, default=40)
     ap.add_argument("--p-top", type=float, default=None, help="sim kPa of real 90 kPa (ramp: 343.5; others: 240)")
@@ -392,6 +423,8 @@ def main() -> None:
     ap.add_argument("--gaits", type=int, default=None,
                     help="gait_snapshots: how many of the random gaits (default: the accurate preset's 10); a "
                          "variant: its hypercube snapshots plus these gaits' (default none)")
+    ap.add_argument("--perturb", default=None, choices=tuple(br.PERTURBATIONS),
+                    help="full: run with these parameters; sensitivity: compare such a run with the unperturbed one")
     ap.add_argument("--ecsw-states", type=int, default=120, help="a variant: ECSW training states of each part")
     a = ap.parse_args()
     parts = (a.leg_mode_tol, a.disk_mode_tol, a.leg_hyper_tol, a.disk_hyper_tol)
@@ -405,13 +438,14 @@ def main() -> None:
         "cost": lambda: cost(a.steps),
         "ramp": lambda: ramp(a.seconds or 1.5, p_top),
         "rig": rig,
-        "full": lambda: full(p_top, a.seconds or 6.0, a.only),
+        "full": lambda: full(p_top, a.seconds or 6.0, a.only, a.perturb),
         "snapshots": lambda: snapshots(p_top, None if a.only is None else int(a.only)),
         "gait_snapshots": lambda: snapshots(p_top, None if a.only is None else int(a.only),
                                             a.gaits or get_preset("accurate").gait_snapshots),
         "accuracy": lambda: accuracy(p_top, a.seconds or 6.0, a.mode_tol, a.hyper_tol, recipe),
         "speed": lambda: speed(p_top, a.seconds or 1.0, a.mode_tol, a.hyper_tol, recipe, a.only),
         "growth": lambda: growth(p_top, a.seconds or 20.0, a.mode_tol, a.hyper_tol, recipe, a.only),
+        "sensitivity": lambda: sensitivity(p_top, a.seconds or 20.0, a.perturb or "friction_1e-3", a.only),
         "build_variant": lambda: build_variant(p_top, recipe),
     }
     run[a.stage]()

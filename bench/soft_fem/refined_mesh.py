@@ -10,7 +10,10 @@ Usage:
     python -m coopt_soft_fem.build_reductions --refine 2 --p-max 240 [--mode-tol M --hyper-tol E | --preset P]
     python bench/soft_fem/refined_mesh.py --stage accuracy --p-top 240 [--mode-tol M --hyper-tol E | --preset P]
     python bench/soft_fem/refined_mesh.py --stage speed --p-top 240 [... the same] [--seconds 1]
-    python bench/soft_fem/refined_mesh.py --stage growth --p-top 240 [... the same] [--seconds 20]
+    python bench/soft_fem/refined_mesh.py --stage growth --p-top 240 [... the same] [--seconds 20] [--only NAME]
+    python bench/soft_fem/refined_mesh.py --stage full --p-top 240 --seconds 20 --only NAME --perturb friction_1e-3
+    python bench/soft_fem/refined_mesh.py --stage sensitivity --p-top 240 [--seconds 20] [--perturb friction_1e-3]
+    python bench/soft_fem/refined_mesh.py --stage growth_figure [--seconds 20] --keys LABEL,LABEL
     python bench/soft_fem/refined_mesh.py --stage build_variant --p-top 240 --leg-mode-tol L --disk-mode-tol D
         [--leg-hyper-tol E --disk-hyper-tol F] [--gaits N] [--ecsw-states S]
 
@@ -33,7 +36,9 @@ runs (relative RMS node error, 6-s crawl distance, CPU of the reduced runs again
 CPU), ``speed`` times full and reduced order back to back in one process on the first ``--seconds`` of
 each animation (the steps only, after three untimed ones), ``growth`` shows how the error builds up
 over a long run (its error at shorter horizons, second by second, without rigid motion, the disk's
-share; figure ``refined_error_growth_<seconds>s_<reduction>.png``). ``build_variant`` builds an unregistered recipe with
+share; figure ``refined_error_growth_<seconds>s_<reduction>.png``), ``sensitivity`` the same for the
+full model against itself with a parameter a hair away (``--stage full --perturb NAME`` first), and
+``growth_figure`` puts recorded ones in one figure. ``build_variant`` builds an unregistered recipe with
 separate leg and disk tolerances from the cached snapshots (hypercube, plus the first ``--gaits`` random
 gaits); the same ``--leg-mode-tol ...`` flags select it in ``accuracy``, ``speed`` and ``growth``.
 Results: ``bench/soft_fem/results/refined_mesh.json``.
@@ -314,8 +319,8 @@ def compare_over_time(name: str, ref: dict, other: dict, seconds: float) -> dict
 def _record_growth(label: str, seconds: float, rows: dict, what: str) -> None:
     key = f"growth_{seconds:g}s_{label}"
     _record(key, rows, merge=True)
-    _plot_growth(json.loads(RESULTS.read_text())[key], f"{what}, refined mesh, {seconds:g}-s runs",
-                 RESULTS.parent / f"refined_error_growth_{seconds:g}s_{label}.png")
+    plot_growth({what: json.loads(RESULTS.read_text())[key]}, f"refined mesh, {seconds:g}-s runs",
+                RESULTS.parent / f"refined_error_growth_{seconds:g}s_{label}.png")
 
 
 def growth(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, preset: Recipe,
@@ -346,25 +351,41 @@ def sensitivity(p_top: float, seconds: float, perturb: str, only: str | None = N
     _record_growth(f"p{p_top:g}_full_order_{perturb}", seconds, rows, f"full order against full order with {perturb}")
 
 
-def _plot_growth(rows: dict, title: str, path: Path) -> None:
+def plot_growth(series: dict[str, dict], title: str, path: Path) -> None:
+    """Error against horizon and second by second, one line per animation of each series
+    (``{label: {animation: growth row}}``; a series after the first is dashed)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.8))
-    for name, row in rows.items():
-        ts = [float(t) for t in row["horizons"]]
-        ax1.plot(ts, [v["rel_rms"] * 100 for v in row["horizons"].values()], "o-", label=name)
-        ax2.plot(np.arange(len(row["window_rms_mm"])) + 0.5, row["window_rms_mm"], "-", label=name)
-    ax1.axhline(2.0, color="k", lw=0.8, ls="--")
+    colours = {name: f"C{i}" for i, name in enumerate(br.animations(6.0))}
+    for j, (label, rows) in enumerate(series.items()):
+        style = "-" if j == 0 else "--"
+        for name, row in rows.items():
+            tag = name if len(series) == 1 else f"{name}: {label}"
+            ts = [float(t) for t in row["horizons"]]
+            ax1.plot(ts, [v["rel_rms"] * 100 for v in row["horizons"].values()], "o" + style, color=colours[name],
+                     ms=3, label=tag)
+            ax2.plot(np.arange(len(row["window_rms_mm"])) + 0.5, row["window_rms_mm"], style, color=colours[name],
+                     label=tag)
+    ax1.axhline(2.0, color="k", lw=0.8, ls=":")
     ax1.set(xlabel="horizon (s)", ylabel="relative RMS node error (%)", title="error over [0, horizon]")
     ax2.set(xlabel="time (s)", ylabel="RMS node error in the second (mm)", title="error, second by second")
     ax1.legend(fontsize=7)
-    fig.suptitle(title, fontsize=9)
+    fig.suptitle(title if len(series) > 1 else f"{next(iter(series))}, {title}", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
+    plt.close(fig)
     print(f"wrote {path}")
+
+
+def growth_figure(seconds: float, keys: list[str]) -> None:
+    """One figure of recorded growth results (labels as in refined_mesh.json after ``growth_<s>s_``)."""
+    report = json.loads(RESULTS.read_text())
+    plot_growth({k: report[f"growth_{seconds:g}s_{k}"] for k in keys}, f"refined mesh, {seconds:g}-s runs",
+                RESULTS.parent / f"refined_error_growth_{seconds:g}s_compared.png")
 
 
 def ramp(seconds: float = 1.5, p_top: float = 343.5) -> None:
@@ -406,7 +427,7 @@ def rig() -> None:
 def main() -> None:
     ap = argparse.ArgumentParser()
     stages = ("cost", "ramp", "rig", "full", "snapshots", "gait_snapshots", "accuracy", "speed", "growth",
-              "sensitivity", "build_variant")
+              "sensitivity", "growth_figure", "build_variant")
     ap.add_argument("--stage", choices=stages, required=True)
     ap.add_argument("--steps", type=int, default=40)
     ap.add_argument("--p-top", type=float, default=None, help="sim kPa of real 90 kPa (ramp: 343.5; others: 240)")
@@ -425,6 +446,7 @@ def main() -> None:
                          "variant: its hypercube snapshots plus these gaits' (default none)")
     ap.add_argument("--perturb", default=None, choices=tuple(br.PERTURBATIONS),
                     help="full: run with these parameters; sensitivity: compare such a run with the unperturbed one")
+    ap.add_argument("--keys", default="", help="growth_figure: recorded growth labels, comma-separated")
     ap.add_argument("--ecsw-states", type=int, default=120, help="a variant: ECSW training states of each part")
     a = ap.parse_args()
     parts = (a.leg_mode_tol, a.disk_mode_tol, a.leg_hyper_tol, a.disk_hyper_tol)
@@ -446,6 +468,7 @@ def main() -> None:
         "speed": lambda: speed(p_top, a.seconds or 1.0, a.mode_tol, a.hyper_tol, recipe, a.only),
         "growth": lambda: growth(p_top, a.seconds or 20.0, a.mode_tol, a.hyper_tol, recipe, a.only),
         "sensitivity": lambda: sensitivity(p_top, a.seconds or 20.0, a.perturb or "friction_1e-3", a.only),
+        "growth_figure": lambda: growth_figure(a.seconds or 20.0, a.keys.split(",")),
         "build_variant": lambda: build_variant(p_top, recipe),
     }
     run[a.stage]()

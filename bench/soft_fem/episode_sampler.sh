@@ -11,8 +11,16 @@ N=${1:-10}
 GAP=${2:-12}
 PAT=${3:-"coopt run|transfer_eval"}
 export OMP_NUM_THREADS=1
+# The jobs matching PAT, less this script and its ancestors (whose command lines hold PAT when it is
+# given as an argument: pkill -f alone would stop the sampler itself).
+others() {
+  local p=$$ own=""
+  while [ "${p:-1}" -gt 1 ]; do own="$own $p"; p=$(ps -o ppid= -p "$p" | tr -d ' '); done
+  for q in $(pgrep -f "$PAT"); do case " $own " in *" $q "*) ;; *) echo "$q" ;; esac; done
+}
 for i in $(seq 1 "$N"); do
-  pkill -STOP -f "$PAT"; sleep 2
+  paused=$(others)
+  [ -n "$paused" ] && kill -STOP $paused; sleep 2
   python - "$HERE" <<'P'
 import datetime, os, sys, time
 import numpy as np
@@ -28,6 +36,6 @@ for _ in range(3):
 print(datetime.datetime.now(datetime.timezone.utc).strftime("%H:%M"), "CPU", " ".join(f"{c:.2f}" for c in cpus),
       "load", f"{os.getloadavg()[0]:.2f}", flush=True)
 P
-  pkill -CONT -f "$PAT"
+  [ -n "$paused" ] && kill -CONT $paused
   [ "$i" -lt "$N" ] && sleep $((GAP * 60))
 done

@@ -14,7 +14,7 @@ export OMP_NUM_THREADS=1
 # The jobs matching PAT, less this script and its ancestors (whose command lines hold PAT when it is
 # given as an argument: pkill -f alone would stop the sampler itself).
 others() {
-  local p=$$ own=""
+  local p=$$ own="$BASHPID"
   while [ "${p:-1}" -gt 1 ]; do own="$own $p"; p=$(ps -o ppid= -p "$p" | tr -d ' '); done
   for q in $(pgrep -f "$PAT"); do case " $own " in *" $q "*) ;; *) echo "$q" ;; esac; done
 }

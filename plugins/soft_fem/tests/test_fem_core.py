@@ -225,3 +225,25 @@ def test_refined_leg_is_the_same_solid_on_a_finer_mesh(leg):
         M.LegGeometry(refine=0)
     with pytest.raises(ConfigError, match="'refine' must be an integer >= 1"):
         M.LegGeometry(refine=1.5)
+
+
+def test_step_matrix_is_symmetric_and_its_factorization_solves_it(leg, monkeypatch):
+    """The symmetric-mode LU (:func:`~coopt_soft_fem.fem.model.factorize`) relies on the step matrix being
+    symmetric (pressure forces are a volume gradient, friction and contact add to the diagonal); it must
+    solve it as accurately as SuperLU's default ordering, on a step with pressure, gravity and floor contact."""
+    from coopt_soft_fem.fem import model as fem_model
+    from scipy.sparse.linalg import splu
+
+    matrices = []
+    real = fem_model.factorize
+    monkeypatch.setattr(fem_model, "factorize", lambda a: (matrices.append(a.copy()), real(a))[1])
+    model = FullModel(Scene([Part(leg.transformed(np.eye(3), (0, 0, 0.5)), regulator=0)], params=SimParams()))
+    for _ in range(3):
+        assert model.step(np.array([150.0]))
+    assert matrices and np.any(model.x[:, 2] < 0.0)  # it reached the floor
+    a = matrices[-1].tocsc()
+    assert abs(a - a.T).max() <= 1e-12 * abs(a).max()
+    rhs = np.random.default_rng(0).normal(size=a.shape[0])
+    x = real(a).solve(rhs)
+    assert np.abs(a @ x - rhs).max() <= 1e-9 * np.abs(rhs).max()
+    assert np.allclose(x, splu(a).solve(rhs), rtol=1e-8, atol=1e-12 * np.abs(x).max())

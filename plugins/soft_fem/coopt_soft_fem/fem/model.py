@@ -28,6 +28,17 @@ from coopt_soft_fem.threads import one_blas_thread
 SOLVER_ERRORS = (np.linalg.LinAlgError, RuntimeError, FloatingPointError)  # a failed step, not a bug
 
 
+def factorize(matrix):
+    """Sparse LU of a (structurally and numerically) symmetric step matrix.
+
+    SuperLU in symmetric mode: minimum-degree ordering on ``A + A^T`` with diagonal pivots preferred
+    (threshold 0.1, so a small diagonal still pivots). On these matrices it has about half the fill of
+    SuperLU's default (COLAMD, unsymmetric) and factors 1.7-2.3x faster (2,094 to 11,220 unknowns;
+    bench/soft_fem/refined_mesh.py --stage cost), and the factorization is ~90% of a full-order step.
+    """
+    return splu(matrix, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1, options={"SymmetricMode": True})
+
+
 class ModelBase:
     """What full and reduced models share: time, pressures, stability flag, accessors."""
 
@@ -245,7 +256,7 @@ class FullModel(ModelBase):
                 data = data * self._keep
                 data[self._pos_diag[self._fixed_dof]] = 1.0
                 rhs[self._fixed_dof] = 0.0
-            self.x = self.x + splu(self._matrix(data)).solve(rhs).reshape(-1, 3)
+            self.x = self.x + factorize(self._matrix(data)).solve(rhs).reshape(-1, 3)
         return res / max(ref, 1e-30)
 
     def _step(self, p: np.ndarray) -> tuple[bool, str]:
@@ -303,7 +314,7 @@ class FullModel(ModelBase):
             data0 = data0 * self._keep
             data0[self._pos_diag[self._fixed_dof]] = 1.0
             rhs0[self._fixed_dof] = 0.0
-        solve = lambda d, r: splu(self._matrix(d)).solve(r).reshape(-1, 3)  # noqa: E731
+        solve = lambda d, r: factorize(self._matrix(d)).solve(r).reshape(-1, 3)  # noqa: E731
         dv = solve(data0, rhs0)
         if np.any(cs.active):
             ctp = prm.contact

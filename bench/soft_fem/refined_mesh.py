@@ -12,7 +12,7 @@ Usage:
     python bench/soft_fem/refined_mesh.py --stage speed --p-top 240 [... the same] [--seconds 1]
     python bench/soft_fem/refined_mesh.py --stage growth --p-top 240 [... the same] [--seconds 20] [--only NAME]
     python bench/soft_fem/refined_mesh.py --stage full --p-top 240 --seconds 20 --only NAME --perturb friction_1e-3
-    python bench/soft_fem/refined_mesh.py --stage sensitivity --p-top 240 [--seconds 20] [--perturb friction_1e-3]
+    python bench/soft_fem/refined_mesh.py --stage sensitivity --p-top 240 [--seconds 20] [--perturb friction_1e-3] [--partial]
     python bench/soft_fem/refined_mesh.py --stage growth_figure [--seconds 20] --keys LABEL,LABEL
     python bench/soft_fem/refined_mesh.py --stage build_variant --p-top 240 --leg-mode-tol L --disk-mode-tol D
         [--leg-hyper-tol E --disk-hyper-tol F] [--gaits N] [--ecsw-states S]
@@ -276,8 +276,16 @@ def speed(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, prese
 GROWTH_HORIZONS = (1.0, 2.0, 4.0, 6.0, 10.0, 15.0, 20.0)
 
 
-def _load_full(name: str, seconds: float, p_top: float, perturb: str | None = None) -> dict | None:
+def _load_full(name: str, seconds: float, p_top: float, perturb: str | None = None,
+               partial: bool = False) -> dict | None:
+    """A cached full run, or (``partial``) the frames so far of one still running or stopped (its checkpoint)."""
     path = _full_path(name, seconds, p_top, perturb)
+    checkpoint = path.with_suffix(".checkpoint.npz")
+    if not path.exists() and partial and checkpoint.exists():
+        with np.load(checkpoint) as z:
+            print(f"{name}{' ' + perturb if perturb else ''}: the first {int(z['step']) * SimParams().dt:g} s "
+                  f"of the {seconds:g}-s full run (its checkpoint)")
+            return {"positions": z["positions"], "centre": z["centre"], "cpu_s": float(z["cpu_s"]), "partial": True}
     if not path.exists():
         print(f"{name}: no full-order run yet (--stage full --p-top {p_top:g} --seconds {seconds:g} --only {name}"
               + (f" --perturb {perturb}" if perturb else "") + ")")
@@ -295,6 +303,7 @@ def compare_over_time(name: str, ref: dict, other: dict, seconds: float) -> dict
     frame_dt = 5 * SimParams().dt
     n = min(len(ref["positions"]), len(other["positions"]))
     xf, xr = ref["positions"][:n], other["positions"][:n]
+    seconds = min(seconds, round(n * frame_dt, 6))  # a partial run: up to its last frame
     horizons = {}
     for t in sorted({h for h in GROWTH_HORIZONS if h < seconds} | {seconds}):
         k = int(round(t / frame_dt))
@@ -324,20 +333,20 @@ def _record_growth(label: str, seconds: float, rows: dict, what: str) -> None:
 
 
 def growth(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, preset: Recipe,
-           only: str | None = None) -> None:
+           only: str | None = None, partial: bool = False) -> None:
     """How a reduction's error builds up over the cached ``seconds``-long full runs
     (:func:`compare_over_time`). Figure: ``results/refined_error_growth_<seconds>s_<label>.png``."""
     red = br.run_reduced(seconds, mode_tol, hyper_tol, geom=REFINED, p_top=p_top, preset=preset, only=only)
     rows = {}
     for name in red:
-        ref = _load_full(name, seconds, p_top)
+        ref = _load_full(name, seconds, p_top, partial=partial)
         if ref is not None:
             rows[name] = compare_over_time(name, ref, red[name], seconds)
     label = _label(p_top, mode_tol, hyper_tol, preset)
     _record_growth(label, seconds, rows, label)
 
 
-def sensitivity(p_top: float, seconds: float, perturb: str, only: str | None = None) -> None:
+def sensitivity(p_top: float, seconds: float, perturb: str, only: str | None = None, partial: bool = False) -> None:
     """The full model against itself with :data:`bench_reduction.PERTURBATIONS` ``[perturb]`` (both cached
     full runs, ``--stage full [--perturb NAME]``), compared as :func:`growth` compares a reduction: the
     error no reduced model can be expected to beat, horizon by horizon."""
@@ -345,7 +354,8 @@ def sensitivity(p_top: float, seconds: float, perturb: str, only: str | None = N
     for name in br.animations(seconds):
         if only and name != only:
             continue
-        ref, other = _load_full(name, seconds, p_top), _load_full(name, seconds, p_top, perturb)
+        ref, other = (_load_full(name, seconds, p_top, partial=partial),
+                      _load_full(name, seconds, p_top, perturb, partial=partial))
         if ref is not None and other is not None:
             rows[name] = compare_over_time(name, ref, other, seconds)
     _record_growth(f"p{p_top:g}_full_order_{perturb}", seconds, rows, f"full order against full order with {perturb}")
@@ -446,6 +456,8 @@ def main() -> None:
                          "variant: its hypercube snapshots plus these gaits' (default none)")
     ap.add_argument("--perturb", default=None, choices=tuple(br.PERTURBATIONS),
                     help="full: run with these parameters; sensitivity: compare such a run with the unperturbed one")
+    ap.add_argument("--partial", action="store_true",
+                    help="growth/sensitivity: also full runs not finished yet (their checkpoints' frames)")
     ap.add_argument("--keys", default="", help="growth_figure: recorded growth labels, comma-separated")
     ap.add_argument("--ecsw-states", type=int, default=120, help="a variant: ECSW training states of each part")
     a = ap.parse_args()
@@ -466,8 +478,8 @@ def main() -> None:
                                             a.gaits or get_preset("accurate").gait_snapshots),
         "accuracy": lambda: accuracy(p_top, a.seconds or 6.0, a.mode_tol, a.hyper_tol, recipe),
         "speed": lambda: speed(p_top, a.seconds or 1.0, a.mode_tol, a.hyper_tol, recipe, a.only),
-        "growth": lambda: growth(p_top, a.seconds or 20.0, a.mode_tol, a.hyper_tol, recipe, a.only),
-        "sensitivity": lambda: sensitivity(p_top, a.seconds or 20.0, a.perturb or "friction_1e-3", a.only),
+        "growth": lambda: growth(p_top, a.seconds or 20.0, a.mode_tol, a.hyper_tol, recipe, a.only, a.partial),
+        "sensitivity": lambda: sensitivity(p_top, a.seconds or 20.0, a.perturb or "friction_1e-3", a.only, a.partial),
         "growth_figure": lambda: growth_figure(a.seconds or 20.0, a.keys.split(",")),
         "build_variant": lambda: build_variant(p_top, recipe),
     }

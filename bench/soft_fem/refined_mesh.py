@@ -10,9 +10,9 @@ Usage:
     python -m coopt_soft_fem.build_reductions --refine 2 --p-max 240 [--mode-tol M --hyper-tol E | --preset P]
     python bench/soft_fem/refined_mesh.py --stage accuracy --p-top 240 [--mode-tol M --hyper-tol E | --preset P]
     python bench/soft_fem/refined_mesh.py --stage speed --p-top 240 [... the same] [--seconds 1]
-    python bench/soft_fem/refined_mesh.py --stage growth --p-top 240 [... the same] [--seconds 20] [--only NAME]
+    python bench/soft_fem/refined_mesh.py --stage growth --p-top 240 [...] [--seconds 20] [--only N] [--partial]
     python bench/soft_fem/refined_mesh.py --stage full --p-top 240 --seconds 20 --only NAME --perturb friction_1e-3
-    python bench/soft_fem/refined_mesh.py --stage sensitivity --p-top 240 [--seconds 20] [--perturb friction_1e-3] [--partial]
+    python bench/soft_fem/refined_mesh.py --stage sensitivity --p-top 240 [--seconds 20] [--perturb NAME] [--partial]
     python bench/soft_fem/refined_mesh.py --stage growth_figure [--seconds 20] --keys LABEL,LABEL
     python bench/soft_fem/refined_mesh.py --stage build_variant --p-top 240 --leg-mode-tol L --disk-mode-tol D
         [--leg-hyper-tol E --disk-hyper-tol F] [--gaits N] [--ecsw-states S]

@@ -4,7 +4,8 @@ mode: reduced
 mode_tol: 0.0032
 hyper_tol: 0.001
 # A named reduction instead of the two tolerances: accurate (139 leg modes; 0.6-2.1% node error, ~5x
-# faster than full order, shipped) or null (the thesis's recipe above: 4-10%, 38-62x faster than the symmetric-LU full order).
+# faster than full order, shipped) or null (the thesis's recipe above: 4-10% node error, 38-62x faster
+# than full order).
 preset: null
 dt: 0.01
 rayleigh_mass: 0.1

@@ -147,6 +147,12 @@ def run_full(seconds: float, tie: str = "nodes", geom: LegGeometry = DEFAULT_LEG
     return meta | out
 
 
+def cached_reductions(geom: LegGeometry, mode_tol: float, hyper_tol: float, p_top: float,
+                      preset: str | ReductionPreset | None = None):
+    """The cached (leg, disk) reductions of ``preset`` (a name or a preset) if given, else of the tolerances."""
+    return load_reductions(geom, mode_tol, hyper_tol, p_top, get_preset(preset) if isinstance(preset, str) else preset)
+
+
 def run_reduced(seconds: float, mode_tol: float, hyper_tol: float, tangent_every: int = 1,
                 geom: LegGeometry = DEFAULT_LEG, p_top: float = 343.5,
                 preset: str | ReductionPreset | None = None, only: str | None = None) -> dict:
@@ -154,8 +160,7 @@ def run_reduced(seconds: float, mode_tol: float, hyper_tol: float, tangent_every
     the tolerances), at the pressure map whose top is ``p_top`` (see :func:`animations`): per animation
     its frames, wall and CPU seconds (model construction and recording included) and the sizes of both
     reductions."""
-    recipe = get_preset(preset) if isinstance(preset, str) else preset
-    leg, dsk = load_reductions(geom, mode_tol, hyper_tol, p_top, recipe)
+    leg, dsk = cached_reductions(geom, mode_tol, hyper_tol, p_top, preset)
     out = {}
     for name, (design, nreg, targets) in animations(seconds, p_top).items():
         if only and name != only:

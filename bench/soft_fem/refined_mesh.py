@@ -68,7 +68,6 @@ from coopt_soft_fem.reduction.build import (  # noqa: E402
     SNAPSHOT_DESIGNS,
     build_preset,
     cache_dir,
-    load_reductions,
     snapshot_rates,
     snapshot_tag,
 )
@@ -218,8 +217,7 @@ def build_variant(p_top: float, recipe: ReductionPreset) -> None:
 
 
 def _reductions(p_top: float, mode_tol: float, hyper_tol: float, preset: Recipe):
-    recipe = get_preset(preset) if isinstance(preset, str) else preset
-    return load_reductions(REFINED, mode_tol, hyper_tol, p_top, recipe)
+    return br.cached_reductions(REFINED, mode_tol, hyper_tol, p_top, preset)
 
 
 def _label(p_top: float, mode_tol: float, hyper_tol: float, preset: Recipe) -> str:
@@ -252,9 +250,9 @@ def accuracy(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, pr
 
 
 def speed(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, preset: Recipe,
-          only: str | None = None) -> None:
+          only: str | None = None, tag: str = "") -> None:
     """CPU of the steps, full vs reduced, back to back in this process, first ``seconds`` of each animation
-    (or of ``only``)."""
+    (or of ``only``); recorded under a key ending in ``_tag`` when given (another machine or code)."""
     leg, dsk = _reductions(p_top, mode_tol, hyper_tol, preset)
     rate, rows = p_top / 343.5 * br.RATE, {}
     for name, (design, nreg, targets) in br.animations(6.0, p_top).items():
@@ -270,7 +268,8 @@ def speed(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, prese
                       "seconds": seconds, "load": os.getloadavg()[0]}
         print(f"{name}: full {cpus[0]:.1f} s, reduced {cpus[1]:.2f} s CPU for {seconds:g} s -> "
               f"{cpus[0] / cpus[1]:.0f}x (load {os.getloadavg()[0]:.2f})", flush=True)
-    _record(f"speed_{seconds:g}s_{_label(p_top, mode_tol, hyper_tol, preset)}", rows, merge=True)
+    _record(f"speed_{seconds:g}s_{_label(p_top, mode_tol, hyper_tol, preset)}{'_' + tag if tag else ''}", rows,
+            merge=True)
 
 
 GROWTH_HORIZONS = (1.0, 2.0, 4.0, 6.0, 10.0, 15.0, 20.0)
@@ -458,6 +457,7 @@ def main() -> None:
                     help="full: run with these parameters; sensitivity: compare such a run with the unperturbed one")
     ap.add_argument("--partial", action="store_true",
                     help="growth/sensitivity: also full runs not finished yet (their checkpoints' frames)")
+    ap.add_argument("--tag", default="", help="speed: suffix of the recorded key (e.g. the session or machine)")
     ap.add_argument("--keys", default="", help="growth_figure: recorded growth labels, comma-separated")
     ap.add_argument("--ecsw-states", type=int, default=120, help="a variant: ECSW training states of each part")
     a = ap.parse_args()
@@ -477,7 +477,7 @@ def main() -> None:
         "gait_snapshots": lambda: snapshots(p_top, None if a.only is None else int(a.only),
                                             a.gaits or get_preset("accurate").gait_snapshots),
         "accuracy": lambda: accuracy(p_top, a.seconds or 6.0, a.mode_tol, a.hyper_tol, recipe),
-        "speed": lambda: speed(p_top, a.seconds or 1.0, a.mode_tol, a.hyper_tol, recipe, a.only),
+        "speed": lambda: speed(p_top, a.seconds or 1.0, a.mode_tol, a.hyper_tol, recipe, a.only, a.tag),
         "growth": lambda: growth(p_top, a.seconds or 20.0, a.mode_tol, a.hyper_tol, recipe, a.only, a.partial),
         "sensitivity": lambda: sensitivity(p_top, a.seconds or 20.0, a.perturb or "friction_1e-3", a.only, a.partial),
         "growth_figure": lambda: growth_figure(a.seconds or 20.0, a.keys.split(",")),

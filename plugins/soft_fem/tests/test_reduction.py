@@ -419,7 +419,7 @@ def test_missing_reduction_names_the_command_that_builds_it(tmp_path, monkeypatc
 
 def test_friction_terms_match_their_definition():
     """The compiled friction terms and their BLAS twin give ``C = sum_n c_n (x_n x_n^T + y_n y_n^T)``
-    and ``C qd``, padding rows (``c = 0``) contributing nothing."""
+    and ``C qd``, padding rows (``c = 0``) contributing nothing, also for a part with no touching node."""
     from coopt_soft_fem.fem.reduced import _friction_terms, _friction_terms_blas
 
     rng = np.random.default_rng(3)
@@ -427,6 +427,7 @@ def test_friction_terms_match_their_definition():
     rxy, qd = rng.normal(size=(P, 2 * k, m)), rng.normal(size=(P, m))
     c = rng.uniform(0.1, 2.0, size=(P, k))
     c[1, 3:] = 0.0  # padding
+    c[2] = 0.0  # a part that does not touch
     want = np.zeros((P, m, m))
     for p in range(P):
         for n in range(k):
@@ -436,6 +437,30 @@ def test_friction_terms_match_their_definition():
         ct, ctq = terms(rxy, c, qd)
         assert np.abs(ct - want).max() < 1e-12 * np.abs(want).max()
         assert np.abs(ctq - np.einsum("pab,pb->pa", want, qd)).max() < 1e-12 * np.abs(want).max()
+
+
+def test_floor_contact_blas_matches_the_compiled_version():
+    """Both implementations of the stacked normal contact agree on every output, with padding nodes
+    (infinite rest height) and padding modes, parts touching at different node counts, and none."""
+    from coopt_soft_fem.fem.reduced import _floor_contact, _floor_contact_blas
+
+    rng = np.random.default_rng(4)
+    P, n, m, size = 3, 12, 5, 14
+    phz, phxy = rng.normal(size=(P, n, m)), rng.normal(size=(P, n, 2, m))
+    rest_z = rng.uniform(-1.0, 1.0, size=(P, n))
+    rest_z[0, 8:] = np.inf  # padding nodes of a part with fewer contact nodes
+    phz[0, 8:], phxy[0, 8:] = 0.0, 0.0
+    phz[2, :, 3:], phxy[2, :, :, 3:] = 0.0, 0.0  # a part with fewer modes
+    index = rng.integers(0, size, size=(P, m))
+    q, qd = 0.1 * rng.normal(size=size), rng.normal(size=size)
+    for floor_z in (0.0, -50.0):  # some nodes touch; none does
+        for stiffness in (3.0, 0.0):
+            outs = [fn(q, qd, index, phz, phxy, rest_z, np.empty((P, m, 2)), floor_z, stiffness, 0.7, 0.01)
+                    for fn in (_floor_contact, _floor_contact_blas)]
+            assert outs[0][0] == outs[1][0] and (outs[0][0] == 0) == (floor_z < -10)
+            for a, b in zip(outs[0][1:], outs[1][1:]):
+                assert a.shape == b.shape
+                assert np.abs(a - b).max(initial=0.0) <= 1e-12 * max(np.abs(a).max(initial=0.0), 1.0)
 
 
 def test_arrow_solve_matches_dense_solve():

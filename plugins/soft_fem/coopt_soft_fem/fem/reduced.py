@@ -223,7 +223,8 @@ def rows_from_edges(parts: int, elements: int, modes: int, itemsize: int) -> boo
 
 # Modes from which batched LAPACK / BLAS beat the compiled loops (measured, 6 legs, one core): of
 # _arrow_solve 36 modes 0.7x, 48 modes 1.07x, 96 modes 2.1x, 139 modes 2.6x; of _friction_terms
-# 36 modes 0.75x, 139 modes 2.0x
+# 36 modes 0.75x, 139 modes 2.0x; of _floor_contact 36 modes 0.35x, 139 modes 1.0x, 162 modes on the
+# refined mesh (882 contact nodes a leg, ~90 touching) 1.9x
 LARGE_BLOCK_MODES = 48
 
 
@@ -299,6 +300,36 @@ def _floor_contact(q: np.ndarray, qd: np.ndarray, index: np.ndarray, phz: np.nda
     return kmax, force, kmat, rxy, fn, v0
 
 
+def _floor_contact_blas(q: np.ndarray, qd: np.ndarray, index: np.ndarray, phz: np.ndarray, phxy: np.ndarray,
+                        rest_z: np.ndarray, qq: np.ndarray, floor_z: float, stiffness: float, damping: float,
+                        h: float):
+    """:func:`_floor_contact` by BLAS products (same arguments and results): heights and vertical
+    speeds of all candidate nodes in one batched product, then per part the products over its touching
+    nodes' rows only."""
+    P, n, m = phz.shape
+    qq[:, :, 0], qq[:, :, 1] = q[index], qd[index]
+    zv = np.matmul(phz, qq)  # (P, n, 2): heights above rest and vertical speeds
+    z = zv[:, :, 0] + rest_z
+    touching = [np.flatnonzero(z[p] < floor_z) for p in range(P)]
+    kmax = max(len(t) for t in touching)
+    rxy, fn, v0 = np.zeros((P, 2 * kmax, m)), np.zeros((P, kmax)), np.zeros((P, kmax, 2))
+    force, kmat = np.zeros((P, m)), np.zeros((P, m, m))
+    scale = h * h + h * damping / stiffness if stiffness > 0 else h
+    weight = stiffness if stiffness > 0 else damping
+    for p, nodes in enumerate(touching):
+        k = len(nodes)
+        if not k:
+            continue
+        rows = phz[p, nodes]  # (k, m)
+        fn[p, :k] = np.maximum(-stiffness * (z[p, nodes] - floor_z), 0.0)
+        force[p] = (fn[p, :k] - damping * zv[p, nodes, 1]) @ rows
+        kmat[p] = (scale * weight) * (rows.T @ rows)
+        xy = phxy[p, nodes]  # (k, 2, m)
+        rxy[p, : 2 * k] = xy.reshape(2 * k, m)
+        v0[p, :k] = xy @ qq[p, :, 1]
+    return kmax, force, kmat, rxy, fn, v0
+
+
 @numba.njit(cache=True, error_model="numpy", fastmath=_FAST)
 def _frames_from_edges(edges: np.ndarray, frames: np.ndarray) -> None:
     """Edge frames ``F^T`` (rows ``a``, ``d = c x a``, ``c``) of elements from their edges, compiled.
@@ -347,10 +378,16 @@ def _friction_terms(rxy: np.ndarray, c: np.ndarray, qd: np.ndarray) -> tuple[np.
 
 
 def _friction_terms_blas(rxy: np.ndarray, c: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_friction_terms` as one batched BLAS product of the rows scaled by ``sqrt(c)`` (same
+    """:func:`_friction_terms` as BLAS products of each part's rows scaled by ``sqrt(c)`` (same
     arguments and results; the coefficients are never negative)."""
-    w = rxy * np.sqrt(np.repeat(c, 2, axis=1))[:, :, None]
-    ct = np.matmul(w.transpose(0, 2, 1), w)
+    # a part's padding rows (its last c = 0) are left out: parts touch at very different node counts
+    used = [int(np.flatnonzero(cp)[-1]) + 1 if cp.any() else 0 for cp in c]
+    P, k2, m = rxy.shape
+    ct = np.zeros((P, m, m))
+    for p, k in enumerate(used):
+        if k:
+            w = rxy[p, : 2 * k] * np.sqrt(np.repeat(c[p, :k], 2))[:, None]
+            ct[p] = w.T @ w
     return ct, np.matmul(ct, qd[:, :, None])[:, :, 0]
 
 
@@ -552,8 +589,8 @@ class _Contact:
     Every part with contact nodes (all groups, in group order) is a row of ``(P, n, m)`` stacks of
     world-rotated basis rows; fewer nodes or modes are padded with zero rows and columns (padding
     nodes at infinite height), so normal contact of the whole robot is one compiled pass
-    (:func:`_floor_contact`) and its friction terms another (:func:`_friction_terms`). Only the
-    compressed rows of the nodes below the floor enter the step.
+    (:func:`_floor_contact`; BLAS products for large bases) and its friction terms another
+    (:func:`_friction_terms`). Only the compressed rows of the nodes below the floor enter the step.
     """
 
     def __init__(self, groups: list[_Group]) -> None:
@@ -588,8 +625,9 @@ class _Contact:
         """
         if not self.P:
             return None
-        kmax, force, kmat, rxy, fn, v0 = _floor_contact(q, qd, self.index, self.phz, self.phxy, self.rest_z, self.qq,
-                                                        ctp.floor_z, ctp.stiffness, ctp.damping, h)
+        contact = _floor_contact_blas if self.m >= LARGE_BLOCK_MODES else _floor_contact
+        kmax, force, kmat, rxy, fn, v0 = contact(q, qd, self.index, self.phz, self.phxy, self.rest_z, self.qq,
+                                                 ctp.floor_z, ctp.stiffness, ctp.damping, h)
         return None if kmax == 0 else (force, kmat, (rxy, fn, v0))
 
     def stack(self, per_group: list[np.ndarray]) -> np.ndarray:

@@ -249,25 +249,38 @@ def accuracy(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, pr
             {"animations": rows, "modes": modes, "elements": elements, "load": os.getloadavg()[0]})
 
 
+REDUCED_REPEATS = 3  # reduced runs before and after the full one: this VM's speed drifts by 10-20% over minutes
+
+
+def _animation_cpu(animation: tuple, *reductions) -> float:
+    """CPU of the steps of ``animation = (design, regulators, targets, seconds, rate)`` on the refined
+    mesh, full order or (given the leg and disk reductions) reduced."""
+    design, nreg, targets, seconds, rate = animation
+    scene = crawler_scene(design, REFINED, SimParams(), *reductions)
+    scene.n_regulators = nreg
+    model = (ReducedModel if reductions else FullModel)(scene)
+    return br._step_cpu(model, nreg, targets, seconds, rate=rate, warmup=3)
+
+
 def speed(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, preset: Recipe,
           only: str | None = None, tag: str = "") -> None:
-    """CPU of the steps, full vs reduced, back to back in this process, first ``seconds`` of each animation
-    (or of ``only``); recorded under a key ending in ``_tag`` when given (another machine or code)."""
+    """CPU of the steps, full vs reduced, in this process, first ``seconds`` of each animation (or of
+    ``only``): the reduced model ``REDUCED_REPEATS`` times before and after one full-order run, its median
+    taken; recorded under a key ending in ``_tag`` when given (another machine or code)."""
     leg, dsk = _reductions(p_top, mode_tol, hyper_tol, preset)
     rate, rows = p_top / 343.5 * br.RATE, {}
     for name, (design, nreg, targets) in br.animations(6.0, p_top).items():
         if only and name != only:
             continue
-        cpus = []
-        for args in ((), (leg, dsk)):
-            scene = crawler_scene(design, REFINED, SimParams(), *args)
-            scene.n_regulators = nreg
-            cpus.append(br._step_cpu((ReducedModel if args else FullModel)(scene), nreg, targets, seconds, rate=rate,
-                                     warmup=3))
-        rows[name] = {"full_cpu_s": cpus[0], "reduced_cpu_s": cpus[1], "speedup": cpus[0] / cpus[1],
-                      "seconds": seconds, "load": os.getloadavg()[0]}
-        print(f"{name}: full {cpus[0]:.1f} s, reduced {cpus[1]:.2f} s CPU for {seconds:g} s -> "
-              f"{cpus[0] / cpus[1]:.0f}x (load {os.getloadavg()[0]:.2f})", flush=True)
+        animation = (design, nreg, targets, seconds, rate)
+        reduced = [_animation_cpu(animation, leg, dsk) for _ in range(REDUCED_REPEATS)]
+        full = _animation_cpu(animation)
+        reduced += [_animation_cpu(animation, leg, dsk) for _ in range(REDUCED_REPEATS)]
+        red = float(np.median(reduced))
+        rows[name] = {"full_cpu_s": full, "reduced_cpu_s": red, "reduced_cpu_s_runs": reduced,
+                      "speedup": full / red, "seconds": seconds, "load": os.getloadavg()[0]}
+        print(f"{name}: full {full:.1f} s, reduced {red:.2f} s CPU (median; {min(reduced):.2f}-{max(reduced):.2f}) "
+              f"for {seconds:g} s -> {full / red:.0f}x (load {os.getloadavg()[0]:.2f})", flush=True)
     _record(f"speed_{seconds:g}s_{_label(p_top, mode_tol, hyper_tol, preset)}{'_' + tag if tag else ''}", rows,
             merge=True)
 

@@ -15,7 +15,7 @@ Prints the CPU seconds of each episode and the paired ratios.
 ``--animations``: the four 6-s test animations on a reduction (``--preset``, default the thesis's
 recipe), old and new alternating round by round; prints each round's CPU seconds and node errors
 against the cached full-order runs (``bench_reduction.py --stage full``; with ``--refine`` / ``--p-top``
-those of ``refined_mesh.py --stage full``).
+those of ``refined_mesh.py --stage full``, "n/a" where none is cached).
 """
 
 from __future__ import annotations
@@ -73,8 +73,10 @@ def animations(old, preset: str | None, rounds: int, refine: int = 1, p_top: flo
 
         full = {}
         for anim in br.animations(6.0):
-            with np.load(refined_mesh._full_path(anim, 6.0, p_top)) as z:
-                full[anim] = {"positions": z["positions"], "centre": z["centre"]}
+            path = refined_mesh._full_path(anim, 6.0, p_top)
+            if path.exists():  # else times only (a refined full run is 10-40 CPU-min)
+                with np.load(path) as z:
+                    full[anim] = {"positions": z["positions"], "centre": z["centre"]}
     for rnd in range(rounds):
         for name, cls in (("old", old.ReducedModel), ("new", ReducedModel))[:: 1 if rnd % 2 == 0 else -1]:
             errors, cpu = [], 0.0
@@ -85,9 +87,9 @@ def animations(old, preset: str | None, rounds: int, refine: int = 1, p_top: flo
                 res = animate(design, nreg, targets, 6.0, geom, SimParams(), rate=p_top / 343.5 * br.RATE, every=5,
                               model_cls=cls, leg_reduction=leg, disk_reduction=dsk)
                 cpu += time.process_time() - c0
-                errors.append(br.metrics(full[anim], res)["rel_rms"] * 100)
-            print(f"round {rnd} {name}: {cpu:.1f} s CPU, node errors "
-                  + " / ".join(f"{e:.4f}" for e in errors) + f"%; load {os.getloadavg()[0]:.2f}", flush=True)
+                errors.append(f"{br.metrics(full[anim], res)['rel_rms'] * 100:.4f}%" if anim in full else "n/a")
+            print(f"round {rnd} {name}: {cpu:.1f} s CPU, node errors " + " / ".join(errors)
+                  + f"; load {os.getloadavg()[0]:.2f}", flush=True)
 
 
 def main() -> None:

@@ -322,7 +322,7 @@ def _floor_contact_blas(q: np.ndarray, qd: np.ndarray, index: np.ndarray, phz: n
     """:func:`_floor_contact` by BLAS products (same arguments and results): heights and vertical
     speeds of all candidate nodes in one batched product, then per part the products over its touching
     nodes' rows only."""
-    P, n, m = phz.shape
+    P, _, m = phz.shape
     qq[:, :, 0], qq[:, :, 1] = q[index], qd[index]
     zv = np.matmul(phz, qq)  # (P, n, 2): heights above rest and vertical speeds
     z = zv[:, :, 0] + rest_z

@@ -464,34 +464,39 @@ def test_floor_contact_blas_matches_the_compiled_version():
 
 
 def test_arrow_solve_matches_dense_solve():
-    """The compiled block elimination (with pivoting LU) and its LAPACK twin (Cholesky, LU for a block
-    that is not positive definite) solve the assembled symmetric arrow system, with positive definite
-    and indefinite leg blocks; a singular leg block comes out non-finite from both."""
-    from coopt_soft_fem.fem.reduced import _arrow_solve, _arrow_solve_lapack
+    """The block elimination (compiled Cholesky, batched LAPACK where a leg block or the Schur
+    complement is not positive definite) and its LAPACK path alone solve the assembled symmetric arrow
+    system, with positive definite and indefinite leg blocks and an indefinite Schur complement; a
+    singular leg block comes out non-finite."""
+    from coopt_soft_fem.fem.reduced import _arrow_solve, _arrow_solve_cholesky, _arrow_solve_lapack
 
     rng = np.random.default_rng(1)
     G, m, md, r = 3, 7, 5, 2
     u, vt = rng.normal(size=(G, m, r)), rng.normal(size=(G, r, md))
     cpl = np.matmul(u, vt)  # B (G, m, md)
-    dblk = rng.normal(size=(md, md))
-    dblk = dblk @ dblk.T + 40 * np.eye(md)
     spd = rng.normal(size=(G, m, m))
     spd = np.matmul(spd, spd.transpose(0, 2, 1)) + 0.5 * np.eye(m)
+    coupled = sum(cpl[g].T @ np.linalg.solve(spd[g], cpl[g]) for g in range(G))  # B^T L^-1 B
+    spd_d = coupled + np.eye(md)  # Schur complement I: the whole system positive definite
     indefinite = spd - 3.0 * np.eye(m)  # off-diagonal pivots needed, Cholesky fails
     assert np.linalg.eigvalsh(indefinite).min() < 0 < np.linalg.eigvalsh(spd).min()
     rd, rl = rng.normal(size=md), rng.normal(size=(G, m))
     cpl_t = np.ascontiguousarray(cpl.transpose(0, 2, 1))
-    for lblk in (spd, indefinite):
+    solves = (_arrow_solve, _arrow_solve_lapack)
+    # the last case's Schur complement is -I while its leg blocks are positive definite
+    for dblk, lblk, cholesky_ok in ((spd_d, spd, True), (spd_d, indefinite, False), (coupled - np.eye(md), spd, False)):
         a = np.zeros((md + G * m,) * 2)
         a[:md, :md] = dblk
         for g in range(G):
             sl = slice(md + g * m, md + (g + 1) * m)
             a[sl, sl], a[sl, :md], a[:md, sl] = lblk[g], cpl[g], cpl[g].T
         want = np.linalg.solve(a, np.concatenate([rd, rl.ravel()]))
-        for solve in (_arrow_solve, _arrow_solve_lapack):
+        assert _arrow_solve_cholesky(dblk, lblk, rd, rl, vt, u)[0] == cholesky_ok
+        for solve in solves:
             xd, xl = solve(dblk, lblk, rd, rl, cpl_t, u, vt)
             assert np.abs(np.concatenate([xd, xl.ravel()]) - want).max() < 1e-10 * np.abs(want).max()
     singular = spd.copy()
     singular[1, :, 0] = singular[1, 0, :] = 0.0
-    for solve in (_arrow_solve, _arrow_solve_lapack):
+    dblk = spd_d
+    for solve in solves:
         assert not np.isfinite(np.concatenate(solve(dblk, singular, rd, rl, cpl_t, u, vt)[:1])).all()

@@ -16,9 +16,9 @@ of all parts are one padded stack (:class:`_Contact`) working on the compressed 
 touching the floor only. The system matrix is kept as per-part blocks; when every tie joins part 0
 (the disk) to another part it is arrow-shaped and solved by block elimination. Tangents of elastic
 and pressure forces are refreshed every ``params.tangent_every`` steps. The loop-heavy,
-call-overhead-bound pieces (edge frames, floor contact, friction terms, the arrow solve of small leg
-blocks) are numba-compiled kernels; from :data:`LARGE_BLOCK_MODES` modes on, the leg blocks are
-solved by batched LAPACK and the friction terms are one BLAS product. The precomputed element rows
+call-overhead-bound pieces (edge frames, floor contact, friction terms, the arrow solve by Cholesky
+factors) are numba-compiled kernels; from :data:`LARGE_BLOCK_MODES` modes on, floor contact and the
+friction terms are BLAS products. The precomputed element rows
 take ``66 m`` floats per sampled element (``m`` modes; ``15 m`` where they come from edge
 differences, :func:`rows_from_edges`), in single precision for reduced bases by default
 (``SimParams.row_precision``; the pressure tensor too, ``m^2 (m + 1) / 2`` floats): trivial for real
@@ -110,101 +110,137 @@ def _symmetric_from_upper(base: np.ndarray, upper: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a @ b`` of 2-d arrays by plain loops, compiled (numba's BLAS-backed ``@`` adds ~10 s of JIT
-    compilation, and these matrices are small)."""
-    n, k = a.shape
-    m = b.shape[1]
-    out = np.zeros((n, m))
-    for i in range(n):
-        for j in range(k):
-            aij = a[i, j]
-            for c in range(m):
-                out[i, c] += aij * b[j, c]
-    return out
-
-
-@numba.njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _lu_solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a^-1 b`` by LU with partial pivoting, compiled (``a (n, n)``, ``b (n, k)``; inputs kept).
-
-    Written out rather than ``np.linalg.solve``, which costs ~10 s of JIT compilation; a singular
-    ``a`` gives non-finite results (IEEE division; the step reports them).
-    """
-    n, k = b.shape
-    lu, x = a.copy(), b.copy()
+def _cholesky(a: np.ndarray, c: np.ndarray) -> bool:
+    """Lower Cholesky factor of a symmetric ``a (n, n)`` into the lower triangle of ``c``, compiled;
+    ``False`` (``c`` partly written) where ``a`` is not positive definite or not finite."""
+    n = a.shape[0]
     for j in range(n):
-        p = j
+        s = a[j, j]
+        for k in range(j):
+            s -= c[j, k] * c[j, k]
+        if not s > 0.0:
+            return False
+        d = np.sqrt(s)
+        c[j, j] = d
         for i in range(j + 1, n):
-            if abs(lu[i, j]) > abs(lu[p, j]):
-                p = i
-        if p != j:
-            for c in range(n):
-                lu[j, c], lu[p, c] = lu[p, c], lu[j, c]
-            for c in range(k):
-                x[j, c], x[p, c] = x[p, c], x[j, c]
-        for i in range(j + 1, n):
-            f = lu[i, j] / lu[j, j]
-            for c in range(j + 1, n):
-                lu[i, c] -= f * lu[j, c]
-            for c in range(k):
-                x[i, c] -= f * x[j, c]
-    for j in range(n - 1, -1, -1):
-        for c in range(k):
-            x[j, c] /= lu[j, j]
-        for i in range(j):
-            f = lu[i, j]
-            for c in range(k):
-                x[i, c] -= f * x[j, c]
-    return x
+            t = a[i, j]
+            for k in range(j):
+                t -= c[i, k] * c[j, k]
+            c[i, j] = t / d
+    return True
 
 
 @numba.njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _arrow_solve(dblk: np.ndarray, lblk: np.ndarray, rhs_d: np.ndarray, rhs_l: np.ndarray, cpl_t: np.ndarray,
-                 cpl_u: np.ndarray, cpl_vt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Block elimination of the arrow-shaped step system, compiled (see :meth:`ReducedModel._solve`).
+def _forward_rows(c: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    """``out[k] = C^-1 b[k]`` for each row of ``b (k, n)`` (``C`` lower triangular), compiled: rows, not
+    columns, so that every inner product runs over contiguous memory."""
+    for col in range(b.shape[0]):
+        for i in range(b.shape[1]):
+            t = b[col, i]
+            for j in range(i):
+                t -= c[i, j] * out[col, j]
+            out[col, i] = t / c[i, i]
 
-    ``[[D, B^T], [B, L]] [x_d; x_l] = [r_d; r_l]`` with the disk block ``D (md, md)``, the
-    per-leg blocks ``L (G, m, m)`` and the coupling ``B = U V^T``, ``cpl_t = B^T (G, md, m)``,
-    ``cpl_u = U (G, m, r)``, ``cpl_vt = V^T (G, r, md)``. Each leg block is factored once
-    (:func:`_lu_solve`) for ``[U | r_l]``, then the Schur complement gives ``x_d`` and back
-    substitution ``x_l``.
+
+@numba.njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _backward(c: np.ndarray, y: np.ndarray, out: np.ndarray) -> None:
+    """``out = C^-T y`` (``C (n, n)`` lower triangular, ``y (n,)``), compiled."""
+    n = y.shape[0]
+    for i in range(n - 1, -1, -1):
+        t = y[i]
+        for j in range(i + 1, n):
+            t -= c[j, i] * out[j]
+        out[i] = t / c[i, i]
+
+
+@numba.njit(cache=True, error_model="numpy", fastmath=_FAST)
+def _arrow_solve_cholesky(dblk: np.ndarray, lblk: np.ndarray, rhs_d: np.ndarray, rhs_l: np.ndarray,
+                          cpl_vt: np.ndarray, cpl_u: np.ndarray) -> tuple[bool, np.ndarray, np.ndarray]:
+    """:func:`_arrow_solve`'s system by Cholesky factors ``L_g = C_g C_g^T``, compiled; ``ok`` is
+    ``False`` where a leg block or the Schur complement is not positive definite (or not finite).
+
+    With ``W = C^-1 U`` and ``y = C^-1 r_l`` per leg, ``B^T L^-1 B = V (W^T W) V^T`` and ``B^T L^-1 r_l
+    = V W^T y``, and ``x_l = C^-T (y - W V^T x_d)``: about half the work of an LU elimination, no
+    pivoting, and faster than batched LAPACK calls at every size measured (6 legs x 36 modes 0.23 vs
+    0.49 ms, 2 x 162 modes 1.54 vs 1.75 ms, one core).
 
     Returns:
-        ``(x_d (md,), x_l (G, m))``.
+        ``(ok, x_d (md,), x_l (G, m))``.
     """
     G, m, r = cpl_u.shape
     md = dblk.shape[0]
-    ys = np.empty((G, m, r + 1))
-    b = np.empty((m, r + 1))
-    acc = np.zeros((md, md + 1))  # sum_g B^T L^-1 [U V^T | r_l]
+    cf = np.zeros((G, m, m))
+    wy = np.empty((G, r + 1, m))  # per leg, rows: W's columns, then y
+    b = np.empty((r + 1, m))
+    z = np.empty((r, r + 1))  # [W^T W | W^T y]
+    t = np.empty((r, md))
+    schur, bd = dblk.copy(), rhs_d.copy()
+    xd, xl = np.empty(md), np.empty((G, m))
     for g in range(G):
+        if not _cholesky(lblk[g], cf[g]):
+            return False, xd, xl
         for i in range(m):
             for c in range(r):
-                b[i, c] = cpl_u[g, i, c]
-            b[i, r] = rhs_l[g, i]
-        ys[g] = _lu_solve(lblk[g], b)
-        vuy = _matmul(cpl_t[g], ys[g])  # B^T L^-1 [U | r_l]
+                b[c, i] = cpl_u[g, i, c]
+            b[r, i] = rhs_l[g, i]
+        _forward_rows(cf[g], b, wy[g])
+        w = wy[g]
+        for a in range(r):
+            for c in range(r + 1):
+                s = 0.0
+                for i in range(m):
+                    s += w[a, i] * w[c, i]
+                z[a, c] = s
+        for a in range(r):
+            for j in range(md):
+                s = 0.0
+                for c in range(r):
+                    s += z[a, c] * cpl_vt[g, c, j]
+                t[a, j] = s
         for i in range(md):
-            for c in range(r):
+            for a in range(r):
+                v = cpl_vt[g, a, i]
                 for j in range(md):
-                    acc[i, j] += vuy[i, c] * cpl_vt[g, c, j]
-            acc[i, md] += vuy[i, r]
-    schur, bd = np.empty((md, md)), np.empty((md, 1))
-    for i in range(md):
-        for j in range(md):
-            schur[i, j] = dblk[i, j] - acc[i, j]
-        bd[i, 0] = rhs_d[i] - acc[i, md]
-    xd = _lu_solve(schur, bd)
-    xl = np.empty((G, m))
+                    schur[i, j] -= v * t[a, j]
+                bd[i] -= v * z[a, r]
+    cs = np.zeros((md, md))
+    if not _cholesky(schur, cs):
+        return False, xd, xl
+    yd = np.empty((1, md))
+    _forward_rows(cs, bd.reshape(1, md), yd)
+    _backward(cs, yd[0], xd)
+    vx, y = np.empty(r), np.empty(m)
     for g in range(G):
-        w = _matmul(cpl_vt[g], xd)  # V^T x_d
+        w = wy[g]
+        for a in range(r):
+            s = 0.0
+            for j in range(md):
+                s += cpl_vt[g, a, j] * xd[j]
+            vx[a] = s
         for i in range(m):
-            t = 0.0
-            for c in range(r):
-                t += ys[g, i, c] * w[c, 0]
-            xl[g, i] = ys[g, i, r] - t
-    return xd[:, 0].copy(), xl
+            s = w[r, i]
+            for a in range(r):
+                s -= w[a, i] * vx[a]
+            y[i] = s
+        _backward(cf[g], y, xl[g])
+    return True, xd, xl
+
+
+def _arrow_solve(dblk: np.ndarray, lblk: np.ndarray, rhs_d: np.ndarray, rhs_l: np.ndarray, cpl_t: np.ndarray,
+                 cpl_u: np.ndarray, cpl_vt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Block elimination of the arrow-shaped step system (see :meth:`ReducedModel._solve`).
+
+    ``[[D, B^T], [B, L]] [x_d; x_l] = [r_d; r_l]`` with the disk block ``D (md, md)``, the
+    per-leg blocks ``L (G, m, m)`` and the coupling ``B = U V^T``, ``cpl_t = B^T (G, md, m)``,
+    ``cpl_u = U (G, m, r)``, ``cpl_vt = V^T (G, r, md)``; all blocks symmetric. By compiled Cholesky
+    (:func:`_arrow_solve_cholesky`; the step's blocks are positive definite in practice), by LAPACK
+    with LU for the blocks that are not (:func:`_arrow_solve_lapack`) where that fails.
+
+    Returns:
+        ``(x_d (md,), x_l (G, m))``, non-finite where a block is singular.
+    """
+    ok, xd, xl = _arrow_solve_cholesky(dblk, lblk, rhs_d, rhs_l, cpl_vt, cpl_u)
+    return (xd, xl) if ok else _arrow_solve_lapack(dblk, lblk, rhs_d, rhs_l, cpl_t, cpl_u, cpl_vt)
 
 
 # Element rows from edge differences (two products, 1/6 of the data) beat the precomputed rows (one
@@ -222,8 +258,7 @@ def rows_from_edges(parts: int, elements: int, modes: int, itemsize: int) -> boo
     return parts <= EDGE_ROWS_MAX_PARTS and elements * 54 * (modes + 1) * itemsize > EDGE_ROWS_MIN_BYTES
 
 
-# Modes from which batched LAPACK / BLAS beat the compiled loops (measured, 6 legs, one core): of
-# _arrow_solve 36 modes 0.7x, 48 modes 1.07x, 96 modes 2.1x, 139 modes 2.6x; of _friction_terms
+# Modes from which BLAS products beat the compiled loops (measured, 6 legs, one core): of _friction_terms
 # 36 modes 0.75x, 139 modes 2.0x; of _floor_contact 36 modes 0.35x, 139 modes 1.0x, 162 modes on the
 # refined mesh (882 contact nodes a leg, ~90 touching) 1.9x
 LARGE_BLOCK_MODES = 48
@@ -245,9 +280,8 @@ def _symmetric_solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def _arrow_solve_lapack(dblk: np.ndarray, lblk: np.ndarray, rhs_d: np.ndarray, rhs_l: np.ndarray,
                         cpl_t: np.ndarray, cpl_u: np.ndarray, cpl_vt: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_arrow_solve` by LAPACK solves (same arguments and results) for symmetric blocks, as the
-    step's are (Cholesky, 1.09x faster steps than batched LU on the refined two-leg animation); a singular
-    block gives non-finite results, as there."""
+    """:func:`_arrow_solve` by batched LAPACK solves (same arguments and results): Cholesky, LU for a
+    block that is not positive definite; a singular block gives non-finite results."""
     r = cpl_u.shape[2]
     try:
         ys = _symmetric_solve(lblk, np.concatenate([cpl_u, rhs_l[:, :, None]], axis=2))  # L^-1 [U | r_l]
@@ -758,8 +792,7 @@ class ReducedModel(ModelBase):
     def _solve(self, blocks: list[np.ndarray], rhs: list[np.ndarray]) -> list[np.ndarray]:
         """Solve the step system given per-group diagonal blocks (with their tie terms) and right sides."""
         if self.arrow:
-            solve = _arrow_solve_lapack if self.groups[1].m >= LARGE_BLOCK_MODES else _arrow_solve
-            xd, xl = solve(blocks[0][0], blocks[1], rhs[0][0], rhs[1], self.cpl_t, self.cpl_u, self.cpl_vt)
+            xd, xl = _arrow_solve(blocks[0][0], blocks[1], rhs[0][0], rhs[1], self.cpl_t, self.cpl_u, self.cpl_vt)
             return [xd[None], xl]
         a = self.tie_rest.copy()
         bvec = np.zeros(self.size)

@@ -14,6 +14,7 @@ Usage:
     python bench/soft_fem/refined_mesh.py --stage full --p-top 240 --seconds 20 --only NAME --perturb friction_1e-3
     python bench/soft_fem/refined_mesh.py --stage sensitivity --p-top 240 [--seconds 20] [--perturb NAME] [--partial]
     python bench/soft_fem/refined_mesh.py --stage growth_figure [--seconds 20] --keys LABEL,LABEL
+    python bench/soft_fem/refined_mesh.py --stage slip --p-top 240 [...] [--seconds 20] --only NAME [--partial]
     python bench/soft_fem/refined_mesh.py --stage build_variant --p-top 240 --leg-mode-tol L --disk-mode-tol D
         [--leg-hyper-tol E --disk-hyper-tol F] [--gaits N] [--ecsw-states S]
 
@@ -38,9 +39,11 @@ each animation (the steps only, after three untimed ones), ``growth`` shows how 
 over a long run (its error at shorter horizons, second by second, without rigid motion, the disk's
 share; figure ``refined_error_growth_<seconds>s_<reduction>.png``), ``sensitivity`` the same for the
 full model against itself with a parameter a hair away (``--stage full --perturb NAME`` first), and
-``growth_figure`` puts recorded ones in one figure. ``build_variant`` builds an unregistered recipe with
-separate leg and disk tolerances from the cached snapshots (hypercube, plus the first ``--gaits`` random
-gaits); the same ``--leg-mode-tol ...`` flags select it in ``accuracy``, ``speed`` and ``growth``.
+``growth_figure`` puts recorded ones in one figure; ``slip`` sets each leg's sole slide, window by
+window, beside full order's (where a sole slips in one model and holds in the other).
+``build_variant`` builds an unregistered recipe with separate leg and disk tolerances from the cached
+snapshots (hypercube, plus the first ``--gaits`` random gaits); the same ``--leg-mode-tol ...`` flags
+select it in ``accuracy``, ``speed`` and ``growth``.
 Results: ``bench/soft_fem/results/refined_mesh.json``.
 """
 
@@ -373,6 +376,75 @@ def sensitivity(p_top: float, seconds: float, perturb: str, only: str | None = N
     _record_growth(f"p{p_top:g}_full_order_{perturb}", seconds, rows, f"full order against full order with {perturb}")
 
 
+def sole_slides(positions: np.ndarray, window_frames: int) -> np.ndarray:
+    """How far each leg's sole slides over the floor, window by window: the mean horizontal displacement
+    (mm) of the sole nodes that touch the floor at both ends of each window of ``window_frames`` frames
+    (``positions (frames, nodes, 3)``: the disk's nodes, then each leg's), ``(windows, legs)``."""
+    leg_mesh, disk_mesh = crawler_meshes(REFINED)
+    sole = leg_mesh.node_sets["contact"]
+    legs = (positions.shape[1] - disk_mesh.num_nodes) // leg_mesh.num_nodes
+    floor = SimParams().contact.floor_z
+    ends = positions[::window_frames]
+    out = np.zeros((len(ends) - 1, legs))
+    for k in range(legs):
+        x = ends[:, disk_mesh.num_nodes + k * leg_mesh.num_nodes + sole]  # (windows + 1, sole, 3)
+        for w in range(len(ends) - 1):
+            down = (x[w, :, 2] < floor) & (x[w + 1, :, 2] < floor)
+            if down.any():
+                out[w, k] = float(np.linalg.norm(x[w + 1, down, :2] - x[w, down, :2], axis=1).mean())
+    return out
+
+
+def slip(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, preset: Recipe, only: str | None,
+         partial: bool = False, window_s: float = 0.5) -> None:
+    """Where a reduction's trajectory parts from full order: each leg's sole slide per ``window_s``
+    (:func:`sole_slides`), the disk's horizontal position and the RMS node error, side by side over the
+    cached full run. Figure ``results/refined_slip_<seconds>s_<animation>.png``; rows in refined_mesh.json."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    red = br.run_reduced(seconds, mode_tol, hyper_tol, geom=REFINED, p_top=p_top, preset=preset, only=only)
+    frame_dt = 5 * SimParams().dt
+    per = int(round(window_s / frame_dt))
+    for name, other in red.items():
+        ref = _load_full(name, seconds, p_top, partial=partial)
+        if ref is None:
+            continue
+        n = min(len(ref["positions"]), len(other["positions"]))
+        xf, xr = ref["positions"][:n], other["positions"][:n]
+        sf, sr = sole_slides(xf, per), sole_slides(xr, per)
+        t = np.arange(n) * frame_dt
+        err = np.sqrt(np.sum((xf - xr) ** 2, axis=2).mean(axis=1))
+        row = {"window_s": window_s, "sole_slide_full_mm": sf.tolist(), "sole_slide_reduced_mm": sr.tolist(),
+               "disk_x_full_mm": ref["centre"][:n, 0].tolist(), "disk_x_reduced_mm": other["centre"][:n, 0].tolist(),
+               "rms_error_mm": err.tolist()}
+        _record(f"slip_{seconds:g}s_{_label(p_top, mode_tol, hyper_tol, preset)}_{name}", row)
+        worst = np.argsort(-np.abs(sf - sr).max(axis=1))[:5]
+        print(f"{name}: windows ({window_s:g} s) where a sole slides most differently: "
+              + "; ".join(f"{w * window_s:g}-{(w + 1) * window_s:g} s full {np.round(sf[w], 3)} reduced "
+                          f"{np.round(sr[w], 3)} mm" for w in sorted(worst)), flush=True)
+        fig, axes = plt.subplots(3, 1, figsize=(8, 7.5), sharex=True)
+        axes[0].plot(t, ref["centre"][:n, 0], "k", label="full order")
+        axes[0].plot(t, other["centre"][:n, 0], "C3--", label="reduced")
+        axes[0].set_ylabel("disk x (mm)")
+        axes[0].legend(loc="best")
+        tw = (np.arange(len(sf)) + 0.5) * window_s
+        for k in range(sf.shape[1]):
+            axes[1].plot(tw, sf[:, k], f"C{k}-", label=f"leg {k + 1} full")
+            axes[1].plot(tw, sr[:, k], f"C{k}--", label=f"leg {k + 1} reduced")
+        axes[1].set_ylabel(f"sole slide per {window_s:g} s (mm)")
+        axes[1].legend(loc="best", fontsize=7, ncol=2)
+        axes[2].plot(t, err, "k")
+        axes[2].set_ylabel("RMS node error (mm)")
+        axes[2].set_xlabel("time (s)")
+        fig.suptitle(f"{name}: reduced ({_label(p_top, mode_tol, hyper_tol, preset)}) vs full order, refined mesh")
+        fig.tight_layout()
+        fig.savefig(RESULTS.parent / f"refined_slip_{seconds:g}s_{name}.png", dpi=110)
+        plt.close(fig)
+
+
 def plot_growth(series: dict[str, dict], title: str, path: Path) -> None:
     """Error against horizon and second by second, one line per animation of each series
     (``{label: {animation: growth row}}``; a series after the first is dashed)."""
@@ -449,7 +521,7 @@ def rig() -> None:
 def main() -> None:
     ap = argparse.ArgumentParser()
     stages = ("cost", "ramp", "rig", "full", "snapshots", "gait_snapshots", "accuracy", "speed", "growth",
-              "sensitivity", "growth_figure", "build_variant")
+              "sensitivity", "growth_figure", "build_variant", "slip")
     ap.add_argument("--stage", choices=stages, required=True)
     ap.add_argument("--steps", type=int, default=40)
     ap.add_argument("--p-top", type=float, default=None, help="sim kPa of real 90 kPa (ramp: 343.5; others: 240)")
@@ -495,6 +567,7 @@ def main() -> None:
         "sensitivity": lambda: sensitivity(p_top, a.seconds or 20.0, a.perturb or "friction_1e-3", a.only, a.partial),
         "growth_figure": lambda: growth_figure(a.seconds or 20.0, a.keys.split(",")),
         "build_variant": lambda: build_variant(p_top, recipe),
+        "slip": lambda: slip(p_top, a.seconds or 20.0, a.mode_tol, a.hyper_tol, recipe, a.only, a.partial),
     }
     run[a.stage]()
 

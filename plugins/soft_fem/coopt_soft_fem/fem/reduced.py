@@ -18,11 +18,11 @@ touching the floor only. The system matrix is kept as per-part blocks; when ever
 and pressure forces are refreshed every ``params.tangent_every`` steps. The loop-heavy,
 call-overhead-bound pieces (edge frames, floor contact, friction terms, the arrow solve by Cholesky
 factors) are numba-compiled kernels; from :data:`LARGE_BLOCK_MODES` modes on, floor contact and the
-friction terms are BLAS products. The precomputed element rows
-take ``66 m`` floats per sampled element (``m`` modes; ``15 m`` where they come from edge
-differences, :func:`rows_from_edges`), in single precision for reduced bases by default
-(``SimParams.row_precision``; the pressure tensor too, ``m^2 (m + 1) / 2`` floats): trivial for real
-reductions, large for :meth:`PartReduction.identity` of a big mesh.
+friction terms are BLAS products. The precomputed element rows take ``66 m`` floats per sampled
+element (``m`` modes; ``15 m`` where they come from edge differences, :func:`rows_from_edges`), in
+single precision for reduced bases by default (``SimParams.row_precision``; the pressure tensor too,
+``m^2 (m + 1) / 2`` floats): trivial for real reductions, large for :meth:`PartReduction.identity` of
+a big mesh.
 """
 
 from __future__ import annotations

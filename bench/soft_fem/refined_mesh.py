@@ -15,6 +15,7 @@ Usage:
     python bench/soft_fem/refined_mesh.py --stage sensitivity --p-top 240 [--seconds 20] [--perturb NAME] [--partial]
     python bench/soft_fem/refined_mesh.py --stage growth_figure [--seconds 20] --keys LABEL,LABEL
     python bench/soft_fem/refined_mesh.py --stage slip --p-top 240 [...] [--seconds 20] --only NAME [--partial]
+    python bench/soft_fem/refined_mesh.py --stage projection --p-top 240 [...] [--seconds 20] [--only NAME]
     python bench/soft_fem/refined_mesh.py --stage build_variant --p-top 240 --leg-mode-tol L --disk-mode-tol D
         [--leg-hyper-tol E --disk-hyper-tol F] [--gaits N] [--ecsw-states S]
 
@@ -40,7 +41,8 @@ over a long run (its error at shorter horizons, second by second, without rigid 
 share; figure ``refined_error_growth_<seconds>s_<reduction>.png``), ``sensitivity`` the same for the
 full model against itself with a parameter a hair away (``--stage full --perturb NAME`` first), and
 ``growth_figure`` puts recorded ones in one figure; ``slip`` sets each leg's sole slide, window by
-window, beside full order's (where a sole slips in one model and holds in the other).
+window, beside full order's (where a sole slips in one model and holds in the other); ``projection``
+compares the full runs with their projections onto a reduction's bases (the error floor of those bases).
 ``build_variant`` builds an unregistered recipe with separate leg and disk tolerances from the cached
 snapshots (hypercube, plus the first ``--gaits`` random gaits); the same ``--leg-mode-tol ...`` flags
 select it in ``accuracy``, ``speed`` and ``growth``.
@@ -376,6 +378,36 @@ def sensitivity(p_top: float, seconds: float, perturb: str, only: str | None = N
     _record_growth(f"p{p_top:g}_full_order_{perturb}", seconds, rows, f"full order against full order with {perturb}")
 
 
+def projected_run(design, positions: np.ndarray, leg, disk) -> dict:
+    """A recorded run's frames ``positions (T, N, 3)`` projected, part by part, onto the reductions' bases
+    (least squares in each part's own frame): the frames closest to it that a reduced model on those bases
+    can represent. Returns ``{"positions", "centre"}`` like a run (the centre: the disk nodes' mean)."""
+    model = ReducedModel(crawler_scene(design, REFINED, SimParams(), leg_reduction=leg, disk_reduction=disk))
+    out = np.empty_like(positions)
+    for i in range(len(model.scene.parts)):
+        gi, g = model.where[i]
+        grp, nodes = model.groups[gi], slice(model.offsets[i], model.offsets[i + 1])
+        phi = grp.phi.reshape(-1, grp.m)
+        local = (positions[:, nodes] - grp.trans[g]) @ grp.rot[g] - grp.rest  # displacements in the part frame
+        q = np.linalg.lstsq(phi, local.reshape(len(positions), -1).T, rcond=None)[0]
+        out[:, nodes] = (grp.rest + (phi @ q).T.reshape(len(positions), -1, 3)) @ grp.rot[g].T + grp.trans[g]
+    return {"positions": out, "centre": out[:, model.offsets[0]:model.offsets[1]].mean(axis=1)}
+
+
+def projection(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, preset: Recipe,
+               only: str | None = None, partial: bool = False) -> None:
+    """The error floor of a reduction's bases: the cached full runs projected onto them
+    (:func:`projected_run`), compared with the full runs as :func:`growth` compares a reduced run."""
+    leg, disk = _reductions(p_top, mode_tol, hyper_tol, preset)
+    rows = {}
+    for name, (design, _, _) in br.animations(seconds, p_top).items():
+        ref = None if only and name != only else _load_full(name, seconds, p_top, partial=partial)
+        if ref is not None:
+            rows[name] = compare_over_time(name, ref, projected_run(design, ref["positions"], leg, disk), seconds)
+    label = f"projection_{_label(p_top, mode_tol, hyper_tol, preset)}"
+    _record_growth(label, seconds, rows, label)
+
+
 def sole_slides(positions: np.ndarray, window_frames: int) -> np.ndarray:
     """How far each leg's sole slides over the floor, window by window: the mean horizontal displacement
     (mm) of the sole nodes that touch the floor at both ends of each window of ``window_frames`` frames
@@ -521,7 +553,7 @@ def rig() -> None:
 def main() -> None:
     ap = argparse.ArgumentParser()
     stages = ("cost", "ramp", "rig", "full", "snapshots", "gait_snapshots", "accuracy", "speed", "growth",
-              "sensitivity", "growth_figure", "build_variant", "slip")
+              "sensitivity", "growth_figure", "build_variant", "slip", "projection")
     ap.add_argument("--stage", choices=stages, required=True)
     ap.add_argument("--steps", type=int, default=40)
     ap.add_argument("--p-top", type=float, default=None, help="sim kPa of real 90 kPa (ramp: 343.5; others: 240)")
@@ -568,6 +600,7 @@ def main() -> None:
         "growth_figure": lambda: growth_figure(a.seconds or 20.0, a.keys.split(",")),
         "build_variant": lambda: build_variant(p_top, recipe),
         "slip": lambda: slip(p_top, a.seconds or 20.0, a.mode_tol, a.hyper_tol, recipe, a.only, a.partial),
+        "projection": lambda: projection(p_top, a.seconds or 20.0, a.mode_tol, a.hyper_tol, recipe, a.only, a.partial),
     }
     run[a.stage]()
 

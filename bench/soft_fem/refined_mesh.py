@@ -13,9 +13,10 @@ Usage:
     python bench/soft_fem/refined_mesh.py --stage growth --p-top 240 [...] [--seconds 20] [--only N] [--partial]
     python bench/soft_fem/refined_mesh.py --stage full --p-top 240 --seconds 20 --only NAME --perturb friction_1e-3
     python bench/soft_fem/refined_mesh.py --stage sensitivity --p-top 240 [--seconds 20] [--perturb NAME] [--partial]
-    python bench/soft_fem/refined_mesh.py --stage growth_figure [--seconds 20] --keys LABEL,LABEL
+    python bench/soft_fem/refined_mesh.py --stage growth_figure [--seconds 20] --keys LABEL,LABEL [--tag NAME]
     python bench/soft_fem/refined_mesh.py --stage slip --p-top 240 [...] [--seconds 20] --only NAME [--partial]
     python bench/soft_fem/refined_mesh.py --stage projection --p-top 240 [...] [--seconds 20] [--only NAME]
+    python bench/soft_fem/refined_mesh.py --stage galerkin --p-top 240 [...] [--seconds 20] [--only NAME]
     python bench/soft_fem/refined_mesh.py --stage build_variant --p-top 240 --leg-mode-tol L --disk-mode-tol D
         [--leg-hyper-tol E --disk-hyper-tol F] [--gaits N] [--ecsw-states S]
 
@@ -42,7 +43,8 @@ share; figure ``refined_error_growth_<seconds>s_<reduction>.png``), ``sensitivit
 full model against itself with a parameter a hair away (``--stage full --perturb NAME`` first), and
 ``growth_figure`` puts recorded ones in one figure; ``slip`` sets each leg's sole slide, window by
 window, beside full order's (where a sole slips in one model and holds in the other); ``projection``
-compares the full runs with their projections onto a reduction's bases (the error floor of those bases).
+compares the full runs with their projections onto a reduction's bases (the error floor of those bases),
+``galerkin`` with runs on those bases with every element at weight 1 (no hyperreduction).
 ``build_variant`` builds an unregistered recipe with separate leg and disk tolerances from the cached
 snapshots (hypercube, plus the first ``--gaits`` random gaits); the same ``--leg-mode-tol ...`` flags
 select it in ``accuracy``, ``speed`` and ``growth``.
@@ -76,6 +78,7 @@ from coopt_soft_fem.reduction.build import (  # noqa: E402
     snapshot_rates,
     snapshot_tag,
 )
+from coopt_soft_fem.reduction.part import PartReduction  # noqa: E402
 from coopt_soft_fem.reduction.presets import PartRecipe, ReductionPreset, get_preset  # noqa: E402
 from coopt_soft_fem.reduction.snapshots import animate, hypercube_schedule, random_gait_runs  # noqa: E402
 
@@ -408,6 +411,28 @@ def projection(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, 
     _record_growth(label, seconds, rows, label)
 
 
+def galerkin(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, preset: Recipe,
+             only: str | None = None, partial: bool = False) -> None:
+    """A reduction's bases with every element at weight 1 (no hyperreduction: the plain Galerkin model on
+    those bases) run on the test animations and compared with the cached full runs as :func:`growth`
+    compares the reduction itself: what the hyperreduction adds to the error, and what it does not."""
+    bases = [PartReduction(red.basis, np.arange(mesh.num_tets), np.ones(mesh.num_tets), red.mesh_key,
+                           {"kind": "all elements"})
+             for red, mesh in zip(_reductions(p_top, mode_tol, hyper_tol, preset), crawler_meshes(REFINED))]
+    rows = {}
+    for name, (design, nreg, targets) in br.animations(seconds, p_top).items():
+        ref = None if only and name != only else _load_full(name, seconds, p_top, partial=partial)
+        if ref is None:
+            continue
+        c0 = time.process_time()
+        run = animate(design, nreg, targets, seconds, REFINED, SimParams(), rate=p_top / 343.5 * br.RATE, every=5,
+                      model_cls=ReducedModel, leg_reduction=bases[0], disk_reduction=bases[1])
+        print(f"{name}: all-element Galerkin run {time.process_time() - c0:.0f} s CPU", flush=True)
+        rows[name] = compare_over_time(name, ref, run, seconds)
+    label = f"galerkin_{_label(p_top, mode_tol, hyper_tol, preset)}"
+    _record_growth(label, seconds, rows, label)
+
+
 def sole_slides(positions: np.ndarray, window_frames: int) -> np.ndarray:
     """How far each leg's sole slides over the floor, window by window: the mean horizontal displacement
     (mm) of the sole nodes that touch the floor at both ends of each window of ``window_frames`` frames
@@ -479,7 +504,7 @@ def slip(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, preset
 
 def plot_growth(series: dict[str, dict], title: str, path: Path) -> None:
     """Error against horizon and second by second, one line per animation of each series
-    (``{label: {animation: growth row}}``; a series after the first is dashed)."""
+    (``{label: {animation: growth row}}``; the series solid, dashed, dotted, dash-dotted in turn)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -488,7 +513,7 @@ def plot_growth(series: dict[str, dict], title: str, path: Path) -> None:
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 3.8))
     colours = {name: f"C{i}" for i, name in enumerate(br.animations(6.0))}
     for j, (label, rows) in enumerate(series.items()):
-        style = "-" if j == 0 else "--"
+        style = ("-", "--", ":", "-.")[j % 4]
         for name, row in rows.items():
             tag = name if len(series) == 1 else f"{name}: {label}"
             ts = [float(t) for t in row["horizons"]]
@@ -507,11 +532,12 @@ def plot_growth(series: dict[str, dict], title: str, path: Path) -> None:
     print(f"wrote {path}")
 
 
-def growth_figure(seconds: float, keys: list[str]) -> None:
-    """One figure of recorded growth results (labels as in refined_mesh.json after ``growth_<s>s_``)."""
+def growth_figure(seconds: float, keys: list[str], name: str = "compared") -> None:
+    """One figure of recorded growth results (labels as in refined_mesh.json after ``growth_<s>s_``),
+    ``results/refined_error_growth_<seconds>s_<name>.png``."""
     report = json.loads(RESULTS.read_text())
     plot_growth({k: report[f"growth_{seconds:g}s_{k}"] for k in keys}, f"refined mesh, {seconds:g}-s runs",
-                RESULTS.parent / f"refined_error_growth_{seconds:g}s_compared.png")
+                RESULTS.parent / f"refined_error_growth_{seconds:g}s_{name}.png")
 
 
 def ramp(seconds: float = 1.5, p_top: float = 343.5) -> None:
@@ -553,7 +579,7 @@ def rig() -> None:
 def main() -> None:
     ap = argparse.ArgumentParser()
     stages = ("cost", "ramp", "rig", "full", "snapshots", "gait_snapshots", "accuracy", "speed", "growth",
-              "sensitivity", "growth_figure", "build_variant", "slip", "projection")
+              "sensitivity", "growth_figure", "build_variant", "slip", "projection", "galerkin")
     ap.add_argument("--stage", choices=stages, required=True)
     ap.add_argument("--steps", type=int, default=40)
     ap.add_argument("--p-top", type=float, default=None, help="sim kPa of real 90 kPa (ramp: 343.5; others: 240)")
@@ -574,7 +600,8 @@ def main() -> None:
                     help="full: run with these parameters; sensitivity: compare such a run with the unperturbed one")
     ap.add_argument("--partial", action="store_true",
                     help="growth/sensitivity: also full runs not finished yet (their checkpoints' frames)")
-    ap.add_argument("--tag", default="", help="speed: suffix of the recorded key (e.g. the session or machine)")
+    ap.add_argument("--tag", default="", help="speed: suffix of the recorded key (e.g. the session or machine); "
+                    "growth_figure: the figure's name (default compared)")
     ap.add_argument("--keys", default="", help="growth_figure: recorded growth labels, comma-separated")
     ap.add_argument("--ecsw-states", type=int, default=120, help="a variant: ECSW training states of each part")
     a = ap.parse_args()
@@ -597,10 +624,11 @@ def main() -> None:
         "speed": lambda: speed(p_top, a.seconds or 1.0, a.mode_tol, a.hyper_tol, recipe, a.only, a.tag),
         "growth": lambda: growth(p_top, a.seconds or 20.0, a.mode_tol, a.hyper_tol, recipe, a.only, a.partial),
         "sensitivity": lambda: sensitivity(p_top, a.seconds or 20.0, a.perturb or "friction_1e-3", a.only, a.partial),
-        "growth_figure": lambda: growth_figure(a.seconds or 20.0, a.keys.split(",")),
+        "growth_figure": lambda: growth_figure(a.seconds or 20.0, a.keys.split(","), a.tag or "compared"),
         "build_variant": lambda: build_variant(p_top, recipe),
         "slip": lambda: slip(p_top, a.seconds or 20.0, a.mode_tol, a.hyper_tol, recipe, a.only, a.partial),
         "projection": lambda: projection(p_top, a.seconds or 20.0, a.mode_tol, a.hyper_tol, recipe, a.only, a.partial),
+        "galerkin": lambda: galerkin(p_top, a.seconds or 20.0, a.mode_tol, a.hyper_tol, recipe, a.only, a.partial),
     }
     run[a.stage]()
 

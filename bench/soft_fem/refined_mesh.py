@@ -17,6 +17,7 @@ Usage:
     python bench/soft_fem/refined_mesh.py --stage slip --p-top 240 [...] [--seconds 20] --only NAME [--partial]
     python bench/soft_fem/refined_mesh.py --stage projection --p-top 240 [...] [--seconds 20] [--only NAME]
     python bench/soft_fem/refined_mesh.py --stage galerkin --p-top 240 [...] [--seconds 20] [--only NAME]
+        [--oracle-tol T]
     python bench/soft_fem/refined_mesh.py --stage build_variant --p-top 240 --leg-mode-tol L --disk-mode-tol D
         [--leg-hyper-tol E --disk-hyper-tol F] [--gaits N] [--ecsw-states S]
 
@@ -79,6 +80,7 @@ from coopt_soft_fem.reduction.build import (  # noqa: E402
     snapshot_tag,
 )
 from coopt_soft_fem.reduction.part import PartReduction  # noqa: E402
+from coopt_soft_fem.reduction.pod import orthonormal_basis, pod_basis  # noqa: E402
 from coopt_soft_fem.reduction.presets import PartRecipe, ReductionPreset, get_preset  # noqa: E402
 from coopt_soft_fem.reduction.snapshots import animate, hypercube_schedule, random_gait_runs  # noqa: E402
 
@@ -381,19 +383,30 @@ def sensitivity(p_top: float, seconds: float, perturb: str, only: str | None = N
     _record_growth(f"p{p_top:g}_full_order_{perturb}", seconds, rows, f"full order against full order with {perturb}")
 
 
+def part_displacements(model: ReducedModel, positions: np.ndarray) -> list[np.ndarray]:
+    """Each part's displacements from rest in its own frame, ``(T, n_part, 3)``, of recorded world frames
+    ``positions (T, N, 3)`` of the model's scene (the disk's nodes, then each leg's)."""
+    out = []
+    for i in range(len(model.scene.parts)):
+        gi, g = model.where[i]
+        grp = model.groups[gi]
+        out.append((positions[:, model.offsets[i]:model.offsets[i + 1]] - grp.trans[g]) @ grp.rot[g] - grp.rest)
+    return out
+
+
 def projected_run(design, positions: np.ndarray, leg, disk) -> dict:
     """A recorded run's frames ``positions (T, N, 3)`` projected, part by part, onto the reductions' bases
     (least squares in each part's own frame): the frames closest to it that a reduced model on those bases
     can represent. Returns ``{"positions", "centre"}`` like a run (the centre: the disk nodes' mean)."""
     model = ReducedModel(crawler_scene(design, REFINED, SimParams(), leg_reduction=leg, disk_reduction=disk))
     out = np.empty_like(positions)
-    for i in range(len(model.scene.parts)):
+    for i, local in enumerate(part_displacements(model, positions)):
         gi, g = model.where[i]
-        grp, nodes = model.groups[gi], slice(model.offsets[i], model.offsets[i + 1])
+        grp = model.groups[gi]
         phi = grp.phi.reshape(-1, grp.m)
-        local = (positions[:, nodes] - grp.trans[g]) @ grp.rot[g] - grp.rest  # displacements in the part frame
         q = np.linalg.lstsq(phi, local.reshape(len(positions), -1).T, rcond=None)[0]
-        out[:, nodes] = (grp.rest + (phi @ q).T.reshape(len(positions), -1, 3)) @ grp.rot[g].T + grp.trans[g]
+        out[:, model.offsets[i]:model.offsets[i + 1]] = ((grp.rest + (phi @ q).T.reshape(len(positions), -1, 3))
+                                                          @ grp.rot[g].T + grp.trans[g])
     return {"positions": out, "centre": out[:, model.offsets[0]:model.offsets[1]].mean(axis=1)}
 
 
@@ -411,25 +424,43 @@ def projection(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, 
     _record_growth(label, seconds, rows, label)
 
 
+def _all_elements(basis: np.ndarray, red: PartReduction, mesh) -> PartReduction:
+    return PartReduction(basis, np.arange(mesh.num_tets), np.ones(mesh.num_tets), red.mesh_key,
+                         {"kind": "all elements"})
+
+
 def galerkin(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, preset: Recipe,
-             only: str | None = None, partial: bool = False) -> None:
+             only: str | None = None, partial: bool = False, oracle_tol: float | None = None) -> None:
     """A reduction's bases with every element at weight 1 (no hyperreduction: the plain Galerkin model on
     those bases) run on the test animations and compared with the cached full runs as :func:`growth`
-    compares the reduction itself: what the hyperreduction adds to the error, and what it does not."""
-    bases = [PartReduction(red.basis, np.arange(mesh.num_tets), np.ones(mesh.num_tets), red.mesh_key,
-                           {"kind": "all elements"})
-             for red, mesh in zip(_reductions(p_top, mode_tol, hyper_tol, preset), crawler_meshes(REFINED))]
+    compares the reduction itself: what the hyperreduction adds to the error, and what it does not.
+
+    ``oracle_tol``: a diagnostic that trains on the test: each part's bases first gain the POD (at that
+    tolerance) of the part's own shapes in the full run it is compared with, a basis no real reduction
+    has. What the Galerkin model misses even then is not for snapshots or modes to fix.
+    """
+    reds, meshes = _reductions(p_top, mode_tol, hyper_tol, preset), crawler_meshes(REFINED)
     rows = {}
     for name, (design, nreg, targets) in br.animations(seconds, p_top).items():
         ref = None if only and name != only else _load_full(name, seconds, p_top, partial=partial)
         if ref is None:
             continue
+        bases = [red.basis for red in reds]
+        if oracle_tol is not None:
+            model = ReducedModel(crawler_scene(design, REFINED, SimParams(), leg_reduction=reds[0],
+                                               disk_reduction=reds[1]))
+            shapes = part_displacements(model, ref["positions"])
+            bases = [orthonormal_basis([reds[k].basis, pod_basis(np.concatenate(shapes[1:] if k == 0 else shapes[:1]),
+                                                                 oracle_tol)[0]]) for k in (0, 1)]
+            print(f"{name}: oracle bases {bases[0].shape[2]} leg / {bases[1].shape[2]} disk modes", flush=True)
         c0 = time.process_time()
         run = animate(design, nreg, targets, seconds, REFINED, SimParams(), rate=p_top / 343.5 * br.RATE, every=5,
-                      model_cls=ReducedModel, leg_reduction=bases[0], disk_reduction=bases[1])
+                      model_cls=ReducedModel, leg_reduction=_all_elements(bases[0], reds[0], meshes[0]),
+                      disk_reduction=_all_elements(bases[1], reds[1], meshes[1]))
         print(f"{name}: all-element Galerkin run {time.process_time() - c0:.0f} s CPU", flush=True)
         rows[name] = compare_over_time(name, ref, run, seconds)
-    label = f"galerkin_{_label(p_top, mode_tol, hyper_tol, preset)}"
+    oracle = "" if oracle_tol is None else f"oracle{oracle_tol:g}_"
+    label = f"{oracle}galerkin_{_label(p_top, mode_tol, hyper_tol, preset)}"
     _record_growth(label, seconds, rows, label)
 
 
@@ -602,6 +633,8 @@ def main() -> None:
                     help="growth/sensitivity: also full runs not finished yet (their checkpoints' frames)")
     ap.add_argument("--tag", default="", help="speed: suffix of the recorded key (e.g. the session or machine); "
                     "growth_figure: the figure's name (default compared)")
+    ap.add_argument("--oracle-tol", type=float, default=None,
+                    help="galerkin: add the POD of the compared full run's own shapes (a diagnostic)")
     ap.add_argument("--keys", default="", help="growth_figure: recorded growth labels, comma-separated")
     ap.add_argument("--ecsw-states", type=int, default=120, help="a variant: ECSW training states of each part")
     a = ap.parse_args()
@@ -628,7 +661,8 @@ def main() -> None:
         "build_variant": lambda: build_variant(p_top, recipe),
         "slip": lambda: slip(p_top, a.seconds or 20.0, a.mode_tol, a.hyper_tol, recipe, a.only, a.partial),
         "projection": lambda: projection(p_top, a.seconds or 20.0, a.mode_tol, a.hyper_tol, recipe, a.only, a.partial),
-        "galerkin": lambda: galerkin(p_top, a.seconds or 20.0, a.mode_tol, a.hyper_tol, recipe, a.only, a.partial),
+        "galerkin": lambda: galerkin(p_top, a.seconds or 20.0, a.mode_tol, a.hyper_tol, recipe, a.only, a.partial,
+                                     a.oracle_tol),
     }
     run[a.stage]()
 

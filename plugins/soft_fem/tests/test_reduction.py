@@ -246,6 +246,9 @@ def test_presets_build_and_load_by_name(tmp_path, monkeypatch, tiny_snapshots):
     np.testing.assert_array_equal(back_leg.basis, leg.basis)
     assert back_disk.info["preset"] == "tiny"
     assert B.reduction_key(TINY, 0.0, 0.0, 300.0, preset) != B.reduction_key(TINY, 1e-3, 0.01, 300.0)
+    # the top pressure as an int or a float (240 or 240.0, or a map's 239.99999999) is the same key
+    assert B.reduction_key(TINY, 1e-3, 0.01, 300) == B.reduction_key(TINY, 1e-3, 0.01, 300.0) \
+        == B.reduction_key(TINY, 1e-3, 0.01, 299.99999999)
     with pytest.raises(ConfigError, match="build_reductions --preset accurate"):
         B.load_reductions(TINY, preset=get_preset("accurate"))
     with pytest.raises(ConfigError, match="'acurate' is not a reduction preset. Did you mean 'accurate'"):

@@ -73,7 +73,7 @@ def reduction_key(geom: LegGeometry, mode_tol: float, hyper_tol: float, p_max: f
         recipe = {"preset": preset.name, "leg_recipe": asdict(preset.leg), "disk_recipe": asdict(preset.disk),
                   "gait_snapshots": preset.gait_snapshots}
     blob = json.dumps({"leg": leg.key(), "disk": dsk.key(), **recipe,
-                       "p_max": round(p_max, 6), "recipe": RECIPE_VERSION, "designs": SNAPSHOT_DESIGNS})
+                       "p_max": round(float(p_max), 6), "recipe": RECIPE_VERSION, "designs": SNAPSHOT_DESIGNS})
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 

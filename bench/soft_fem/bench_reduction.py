@@ -23,6 +23,7 @@ import dataclasses
 import json
 import os
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -30,8 +31,9 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 from coopt_soft_fem.env import PressureMap  # noqa: E402
 from coopt_soft_fem.fem.mesh import DEFAULT_LEG, LegGeometry  # noqa: E402
+from coopt_soft_fem.fem.model import FullModel  # noqa: E402
 from coopt_soft_fem.fem.reduced import ReducedModel  # noqa: E402
-from coopt_soft_fem.fem.scene import SimParams  # noqa: E402
+from coopt_soft_fem.fem.scene import Scene, SimParams  # noqa: E402
 from coopt_soft_fem.reduction.build import cache_dir, load_reductions  # noqa: E402
 from coopt_soft_fem.reduction.presets import ReductionPreset, get_preset  # noqa: E402
 from coopt_soft_fem.reduction.snapshots import TEST_ANIMATION_DESIGNS, animate, gray_code  # noqa: E402
@@ -47,6 +49,27 @@ PERTURBATIONS = {  # name: full-order parameters a hair away from the defaults
     "friction_1e-3": dataclasses.replace(SimParams(), contact=dataclasses.replace(SimParams().contact,
                                                                                   friction=1.2 * (1 + 1e-3))),
 }
+# name: relative change of every Young's modulus of the full model. Where PERTURBATIONS are hairs, these
+# are of the size of a material's calibration error (and of a reduction's ~1% shape error): how far the
+# full model's own trajectories move under them puts a node-error target in scale.
+MATERIAL_PERTURBATIONS = {"young_1e-2": 1e-2, "young_1e-3": 1e-3}
+
+
+def scale_young(scene: Scene, rel: float) -> Scene:
+    """Every part's Young's moduli times ``1 + rel`` (each part gets its own copy of its mesh); returns ``scene``."""
+    for part in scene.parts:
+        part.mesh = dataclasses.replace(part.mesh, materials=[dataclasses.replace(m, young=m.young * (1 + rel))
+                                                              for m in part.mesh.materials])
+    return scene
+
+
+def perturbed(name: str) -> tuple[SimParams, Callable[[Scene], FullModel]]:
+    """``(parameters, full-model constructor)`` of a perturbation named in :data:`PERTURBATIONS` or
+    :data:`MATERIAL_PERTURBATIONS` (for ``animate(..., params, model_cls=...)``)."""
+    if name in PERTURBATIONS:
+        return PERTURBATIONS[name], FullModel
+    rel = MATERIAL_PERTURBATIONS[name]
+    return SimParams(), lambda scene: FullModel(scale_young(scene, rel))
 
 
 def animations(seconds: float, p_top: float = 343.5):

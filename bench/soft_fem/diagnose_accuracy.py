@@ -50,7 +50,10 @@ Richer snapshots (session 9; the slow half ``gait_snapshots``, about 19 CPU-minu
 - ``plot``: ``accuracy_vs_speed.png``, the worst and mean error of every reduction above against
   its speed-up over full order;
 - ``sensitivity_<name>``: the full model against itself with a parameter a hair away
-  (:data:`PERTURBATIONS`): the error no reduced model can be expected to beat (13 CPU-minutes).
+  (``bench_reduction.PERTURBATIONS``): the error no reduced model can be expected to beat; or with
+  every Young's modulus 1% / 0.1% higher (``young_1e-2`` / ``young_1e-3``,
+  ``bench_reduction.MATERIAL_PERTURBATIONS``): what a calibration error of that size does
+  (13 CPU-minutes each).
 
 Adds its results to ``bench/soft_fem/results/accuracy_diagnosis.json`` (or ``--out``), re-reading it
 before each write, so stages can run side by side.
@@ -376,16 +379,18 @@ def distances_20s() -> dict[str, dict]:
     return out
 
 
-PERTURBATIONS = br.PERTURBATIONS
+PERTURBATIONS = (*br.PERTURBATIONS, *br.MATERIAL_PERTURBATIONS)
 
 
 def sensitivity(name: str, seconds: float = 6.0) -> dict:
-    """The full model against itself with :data:`PERTURBATIONS` ``[name]``: the node error and distances
-    no reduced model can be expected to beat on these animations (about 3 CPU-minutes an animation)."""
+    """The full model against itself with :func:`bench_reduction.perturbed` ``(name)``: the node error and
+    distances no reduced model can be expected to beat on these animations, or (a material change) what a
+    calibration error of that size does (about 3 CPU-minutes an animation)."""
+    params, model_cls = br.perturbed(name)
     ref, out = br.run_full(seconds), {}
     for anim, (design, nreg, targets) in br.animations(seconds).items():
         t0 = time.process_time()
-        res = animate(design, nreg, targets, seconds, LegGeometry(), PERTURBATIONS[name], rate=br.RATE, every=5)
+        res = animate(design, nreg, targets, seconds, LegGeometry(), params, rate=br.RATE, every=5, model_cls=model_cls)
         m = br.metrics(ref[anim], res)
         out[anim] = {k: m[k] for k in ("rel_rms", "distance_full_cm", "distance_reduced_cm", "distance_rel_err")}
         out[anim]["cpu_s"] = time.process_time() - t0

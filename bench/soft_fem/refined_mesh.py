@@ -12,6 +12,7 @@ Usage:
     python bench/soft_fem/refined_mesh.py --stage speed --p-top 240 [... the same] [--seconds 1]
     python bench/soft_fem/refined_mesh.py --stage growth --p-top 240 [...] [--seconds 20] [--only N] [--partial]
     python bench/soft_fem/refined_mesh.py --stage full --p-top 240 --seconds 20 --only NAME --perturb friction_1e-3
+        (or young_1e-2: every Young's modulus 1% higher)
     python bench/soft_fem/refined_mesh.py --stage sensitivity --p-top 240 [--seconds 20] [--perturb NAME] [--partial]
     python bench/soft_fem/refined_mesh.py --stage growth_figure [--seconds 20] --keys LABEL,LABEL [--tag NAME]
     python bench/soft_fem/refined_mesh.py --stage slip --p-top 240 [...] [--seconds 20] --only NAME [--partial]
@@ -115,13 +116,15 @@ def _full_path(name: str, seconds: float, p_top: float, perturb: str | None = No
 
 
 def _resumable_full_run(design, nreg: int, targets, seconds: float, rate: float, checkpoint: Path,
-                        every: int = 5, checkpoint_every: int = 100, params: SimParams | None = None) -> dict:
+                        every: int = 5, checkpoint_every: int = 100, params: SimParams | None = None,
+                        model_cls=FullModel) -> dict:
     """:func:`animate` at full order on the refined mesh, checkpointed every ``checkpoint_every`` steps
     to ``checkpoint`` (state, rate-limited pressures, recorded frames, CPU so far) and resumed from it,
-    so that a run of hours survives the end of a session. Same steps and records as :func:`animate`."""
+    so that a run of hours survives the end of a session. Same steps and records as :func:`animate`
+    (and the same ``model_cls``: a full-model constructor taking the scene)."""
     scene = crawler_scene(design, REFINED, params or SimParams())
     scene.n_regulators = nreg
-    model = FullModel(scene)
+    model = model_cls(scene)
     h, steps = scene.params.dt, int(round(seconds / scene.params.dt))
     start, p, pos, centre, cpu_before = 0, np.zeros(nreg), [], [], 0.0
     if checkpoint.exists():
@@ -150,15 +153,15 @@ def _resumable_full_run(design, nreg: int, targets, seconds: float, rate: float,
 def full(p_top: float, seconds: float, only: str | None, perturb: str | None = None) -> None:
     """Full-order test animations of the refined crawler at the scaled map (cached, one file each;
     checkpointed, so an interrupted run resumes where it stopped), with the parameters of
-    :data:`bench_reduction.PERTURBATIONS` ``[perturb]`` if given."""
+    :func:`bench_reduction.perturbed` ``(perturb)`` if given."""
     k = p_top / 343.5
-    params = br.PERTURBATIONS[perturb] if perturb else None
+    params, model_cls = br.perturbed(perturb) if perturb else (None, FullModel)
     for name, (design, nreg, targets) in br.animations(seconds, p_top).items():
         path = _full_path(name, seconds, p_top, perturb)
         if (only and name != only) or path.exists():
             continue
         res = _resumable_full_run(design, nreg, targets, seconds, k * br.RATE, path.with_suffix(".checkpoint.npz"),
-                                  params=params)
+                                  params=params, model_cls=model_cls)
         meta = {"cpu_s": res["cpu_s"], "unstable": bool(res["unstable"]), "reason": res["reason"]}
         path.parent.mkdir(parents=True, exist_ok=True)
         np.savez_compressed(path, positions=res["positions"], centre=res["centre"], meta=np.array(json.dumps(meta)))
@@ -369,7 +372,7 @@ def growth(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, pres
 
 
 def sensitivity(p_top: float, seconds: float, perturb: str, only: str | None = None, partial: bool = False) -> None:
-    """The full model against itself with :data:`bench_reduction.PERTURBATIONS` ``[perturb]`` (both cached
+    """The full model against itself with :func:`bench_reduction.perturbed` ``(perturb)`` (both cached
     full runs, ``--stage full [--perturb NAME]``), compared as :func:`growth` compares a reduction: the
     error no reduced model can be expected to beat, horizon by horizon."""
     rows = {}
@@ -627,7 +630,7 @@ def main() -> None:
     ap.add_argument("--gaits", type=int, default=None,
                     help="gait_snapshots: how many of the random gaits (default: the accurate preset's 10); a "
                          "variant: its hypercube snapshots plus these gaits' (default none)")
-    ap.add_argument("--perturb", default=None, choices=tuple(br.PERTURBATIONS),
+    ap.add_argument("--perturb", default=None, choices=tuple(br.PERTURBATIONS) + tuple(br.MATERIAL_PERTURBATIONS),
                     help="full: run with these parameters; sensitivity: compare such a run with the unperturbed one")
     ap.add_argument("--partial", action="store_true",
                     help="growth/sensitivity: also full runs not finished yet (their checkpoints' frames)")

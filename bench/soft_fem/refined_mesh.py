@@ -14,7 +14,8 @@ Usage:
     python bench/soft_fem/refined_mesh.py --stage full --p-top 240 --seconds 20 --only NAME --perturb friction_1e-3
         (or young_1e-2: every Young's modulus 1% higher)
     python bench/soft_fem/refined_mesh.py --stage sensitivity --p-top 240 [--seconds 20] [--perturb NAME] [--partial]
-    python bench/soft_fem/refined_mesh.py --stage growth_figure [--seconds 20] --keys LABEL,LABEL [--tag NAME]
+    python bench/soft_fem/refined_mesh.py --stage growth_figure [--seconds 20] --keys KEY,KEY [--labels A,B]
+        [--tag NAME]
     python bench/soft_fem/refined_mesh.py --stage slip --p-top 240 [...] [--seconds 20] --only NAME [--partial]
     python bench/soft_fem/refined_mesh.py --stage projection --p-top 240 [...] [--seconds 20] [--only NAME]
     python bench/soft_fem/refined_mesh.py --stage galerkin --p-top 240 [...] [--seconds 20] [--only NAME]
@@ -566,12 +567,15 @@ def plot_growth(series: dict[str, dict], title: str, path: Path) -> None:
     print(f"wrote {path}")
 
 
-def growth_figure(seconds: float, keys: list[str], name: str = "compared") -> None:
-    """One figure of recorded growth results (labels as in refined_mesh.json after ``growth_<s>s_``),
-    ``results/refined_error_growth_<seconds>s_<name>.png``."""
+def growth_figure(seconds: float, keys: list[str], name: str = "compared", labels: list[str] | None = None) -> None:
+    """One figure of recorded growth results (keys as in refined_mesh.json after ``growth_<s>s_``; shown
+    as ``labels`` if given), ``results/refined_error_growth_<seconds>s_<name>.png``."""
     report = json.loads(RESULTS.read_text())
-    plot_growth({k: report[f"growth_{seconds:g}s_{k}"] for k in keys}, f"refined mesh, {seconds:g}-s runs",
-                RESULTS.parent / f"refined_error_growth_{seconds:g}s_{name}.png")
+    shown = labels if labels else keys
+    if len(shown) != len(keys):
+        raise SystemExit(f"--labels gives {len(shown)} names for {len(keys)} keys")
+    plot_growth({label: report[f"growth_{seconds:g}s_{k}"] for label, k in zip(shown, keys)},
+                f"refined mesh, {seconds:g}-s runs", RESULTS.parent / f"refined_error_growth_{seconds:g}s_{name}.png")
 
 
 def ramp(seconds: float = 1.5, p_top: float = 343.5) -> None:
@@ -639,6 +643,7 @@ def main() -> None:
     ap.add_argument("--oracle-tol", type=float, default=None,
                     help="galerkin: add the POD of the compared full run's own shapes (a diagnostic)")
     ap.add_argument("--keys", default="", help="growth_figure: recorded growth labels, comma-separated")
+    ap.add_argument("--labels", default="", help="growth_figure: their names in the legend, comma-separated")
     ap.add_argument("--ecsw-states", type=int, default=120, help="a variant: ECSW training states of each part")
     a = ap.parse_args()
     parts = (a.leg_mode_tol, a.disk_mode_tol, a.leg_hyper_tol, a.disk_hyper_tol)
@@ -660,7 +665,8 @@ def main() -> None:
         "speed": lambda: speed(p_top, a.seconds or 1.0, a.mode_tol, a.hyper_tol, recipe, a.only, a.tag),
         "growth": lambda: growth(p_top, a.seconds or 20.0, a.mode_tol, a.hyper_tol, recipe, a.only, a.partial),
         "sensitivity": lambda: sensitivity(p_top, a.seconds or 20.0, a.perturb or "friction_1e-3", a.only, a.partial),
-        "growth_figure": lambda: growth_figure(a.seconds or 20.0, a.keys.split(","), a.tag or "compared"),
+        "growth_figure": lambda: growth_figure(a.seconds or 20.0, a.keys.split(","), a.tag or "compared",
+                                               [v for v in a.labels.split(",") if v]),
         "build_variant": lambda: build_variant(p_top, recipe),
         "slip": lambda: slip(p_top, a.seconds or 20.0, a.mode_tol, a.hyper_tol, recipe, a.only, a.partial),
         "projection": lambda: projection(p_top, a.seconds or 20.0, a.mode_tol, a.hyper_tol, recipe, a.only, a.partial),

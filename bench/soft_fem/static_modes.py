@@ -89,19 +89,23 @@ def tie_nodes(scene: Scene, part: int) -> list[int]:
 
 def variants(geom, scene: Scene, reds, names: list[str]) -> dict:
     """``name -> (leg reduction, disk reduction)`` for the named variants (module docstring)."""
+    bad = [n for n in names if n not in ("ecsw", "shipped", "ties", "ties_disk")
+           and not (n.startswith("ends") and n[4:].isdigit())]
+    if bad:
+        raise SystemExit(f"unknown variant(s) {', '.join(map(repr, bad))}: ecsw, shipped, ties, ties_disk or ends<r>")
     prm = SimParams()
     leg, disk = crawler_meshes(geom)
-    a_leg, a_disk = step_operator(leg, tie_nodes(scene, 1), prm), step_operator(disk, tie_nodes(scene, 0), prm)
-    leg_ties = orthonormal_basis([reds[0].basis, unit_load_responses(a_leg, np.array(tie_nodes(scene, 1)))])
+    a_leg = step_operator(leg, tie_nodes(scene, 1), prm)
     out = {}
     for name in names:
-        leg_basis, disk_basis = reds[0].basis, reds[1].basis
         if name == "ecsw":
             out[name] = reds
             continue
+        leg_basis, disk_basis = reds[0].basis, reds[1].basis
         if name.startswith("ties"):
-            leg_basis = leg_ties
+            leg_basis = orthonormal_basis([leg_basis, unit_load_responses(a_leg, np.array(tie_nodes(scene, 1)))])
         if name == "ties_disk":
+            a_disk = step_operator(disk, tie_nodes(scene, 0), prm)
             disk_basis = orthonormal_basis([disk_basis, unit_load_responses(a_disk, np.array(tie_nodes(scene, 0)))])
         if name.startswith("ends"):
             sole = leg.node_sets["contact"]
@@ -109,8 +113,6 @@ def variants(geom, scene: Scene, reds, names: list[str]) -> dict:
             ends = sole[(x < x.min() + 3.0) | (x > x.max() - 3.0)]
             leg_basis = orthonormal_basis([leg_basis, operator_pod(a_leg, unit_load_responses(a_leg, ends), leg_basis,
                                                                    int(name[4:]))])
-        elif name not in ("shipped", "ties", "ties_disk"):
-            raise SystemExit(f"unknown variant {name!r}: ecsw, shipped, ties, ties_disk or ends<r>")
         out[name] = (rm._all_elements(leg_basis, reds[0], leg), rm._all_elements(disk_basis, reds[1], disk))
     return out
 

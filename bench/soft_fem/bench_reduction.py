@@ -3,7 +3,7 @@ the wall time of a 20-s episode of a 6-leg reduced robot on one core.
 
 Usage:
     python bench/soft_fem/bench_reduction.py [--seconds 6] [--stage all|full|grid|episode|speed|profile]
-        [--preset NAME] [--refine R]
+        [--preset NAME] [--refine R] [--tag NAME]
 
 ``profile`` shows where a 20-s 6-leg episode spends its time (cProfile, own time per function).
 ``speed`` times full and reduced order back to back in one process (CPU time of the steps, each
@@ -319,6 +319,7 @@ def main() -> None:
     ap.add_argument("--stage", default="all")
     ap.add_argument("--preset", default=None, help="reduction preset for --stage speed (default: the thesis's recipe)")
     ap.add_argument("--refine", type=int, default=1, help="leg mesh refinement (LegGeometry.refine)")
+    ap.add_argument("--tag", default="", help="suffix of --stage speed's key (another machine or code)")
     args = ap.parse_args()
     geom = LegGeometry(refine=args.refine)
     OUT.mkdir(parents=True, exist_ok=True)
@@ -335,6 +336,7 @@ def main() -> None:
         report_path.write_text(json.dumps(report, indent=2))
     if args.stage in ("all", "speed"):
         key = "speed_cpu" + (f"_{args.preset}" if args.preset else "") + (f"_r{args.refine}" if args.refine > 1 else "")
+        key += f"_{args.tag}" if args.tag else ""
         report[key] = speed_ratio(args.seconds, args.preset, geom)
         report_path.write_text(json.dumps(report, indent=2))
     if args.stage in ("all", "full", "grid"):

@@ -3,7 +3,7 @@
 Usage:
     python bench/soft_fem/diagnose_accuracy.py [--stage projection|galerkin|ecsw|snapshots|drift|
         interfaces|ties|nodes_ties|root_ties|gait_snapshots|gaits|gaits_20s|distances_20s|
-        sensitivity_<name>|flexibility|plot|all]
+        sensitivity_<name>|stiffness_scale|flexibility|plot|all]
         [--only VARIANT,...] [--out JSON]
 
 Needs the cached full-order animations of ``bench_reduction.py --stage full`` (6 s each); the
@@ -53,7 +53,11 @@ Richer snapshots (session 9; the slow half ``gait_snapshots``, about 19 CPU-minu
   (``bench_reduction.PERTURBATIONS``): the error no reduced model can be expected to beat; or with
   every Young's modulus 1% / 0.1% higher (``young_1e-2`` / ``young_1e-3``,
   ``bench_reduction.MATERIAL_PERTURBATIONS``): what a calibration error of that size does
-  (13 CPU-minutes each).
+  (13 CPU-minutes each);
+- ``stiffness_scale``: the shipped reduction with every ECSW weight (hence every elastic force and
+  tangent; masses and pressure loads unchanged) scaled by ``1 + s`` for each ``s`` in
+  :data:`STIFFNESS_SCALES`: whether its error is a bias in stiffness that a compliance correction
+  could remove (a few CPU-minutes).
 
 Adds its results to ``bench/soft_fem/results/accuracy_diagnosis.json`` (or ``--out``), re-reading it
 before each write, so stages can run side by side.
@@ -380,6 +384,14 @@ def distances_20s() -> dict[str, dict]:
 
 
 PERTURBATIONS = (*br.PERTURBATIONS, *br.MATERIAL_PERTURBATIONS)
+STIFFNESS_SCALES = (-0.04, -0.02, -0.01, -0.003, 0.003, 0.01, 0.02)
+
+
+def stiffness_scaled(red: PartReduction, scale: float) -> PartReduction:
+    """``red`` with every ECSW weight times ``1 + scale``: the same reduced model with every Young's modulus
+    scaled alike (corotational linear elasticity is linear in the moduli; masses and pressures do not use
+    the weights)."""
+    return dataclasses.replace(red, weights=np.asarray(red.weights) * (1.0 + scale))
 
 
 def sensitivity(name: str, seconds: float = 6.0) -> dict:
@@ -617,6 +629,12 @@ def main() -> None:
         if args.stage == f"sensitivity_{name}":
             put(f"sensitivity/{name}", sensitivity(name), f"full order against full order with {name} (6 s); "
                 "distance_reduced_cm is the perturbed run's")
+    if args.stage == "stiffness_scale":
+        full = br.run_full(6.0)
+        for scale in STIFFNESS_SCALES:
+            scaled = evaluate(stiffness_scaled(leg, scale), stiffness_scaled(dsk, scale), full)
+            put(f"stiffness_scale/{scale:+g}", scaled,
+                f"shipped reduction, every ECSW weight (elastic force and tangent) times 1 {scale:+g} (6 s)")
     if args.stage == "plot":
         plot_tradeoff(json.loads(path.read_text()), br.OUT / "accuracy_vs_speed.png")
     for stage, seconds in (("gaits", 6.0), ("gaits_20s", 20.0)):

@@ -3,7 +3,7 @@
 Usage:
     python bench/soft_fem/diagnose_accuracy.py [--stage projection|galerkin|ecsw|snapshots|drift|
         interfaces|ties|nodes_ties|root_ties|gait_snapshots|gaits|gaits_20s|distances_20s|
-        sensitivity_<name>|stiffness_scale|flexibility|plot|all]
+        sensitivity_<name>|stiffness_scale|oracle|flexibility|plot|all]
         [--only VARIANT,...] [--out JSON]
 
 Needs the cached full-order animations of ``bench_reduction.py --stage full`` (6 s each); the
@@ -57,7 +57,13 @@ Richer snapshots (session 9; the slow half ``gait_snapshots``, about 19 CPU-minu
 - ``stiffness_scale``: the shipped reduction with every ECSW weight (hence every elastic force and
   tangent; masses and pressure loads unchanged) scaled by ``1 + s`` for each ``s`` in
   :data:`STIFFNESS_SCALES`: whether its error is a bias in stiffness that a compliance correction
-  could remove (a few CPU-minutes).
+  could remove (a few CPU-minutes);
+- ``oracle``: whether the reduced model's equations converge to the full model's: each animation on the
+  shipped bases plus the POD (at each tolerance of :data:`ORACLE_TOLS`) of that animation's own
+  full-order part shapes, every element at weight 1 (a diagnostic that trains on the test; no real
+  reduction has these bases). With the compared run inside the span, a consistent Galerkin model
+  reproduces it, so an error that does not fall with the tolerance is the reduced equations', not the
+  basis's (a few CPU-minutes).
 
 Adds its results to ``bench/soft_fem/results/accuracy_diagnosis.json`` (or ``--out``), re-reading it
 before each write, so stages can run side by side.
@@ -87,7 +93,7 @@ from coopt_soft_fem.fem.scene import SimParams  # noqa: E402
 from coopt_soft_fem.reduction import build as B  # noqa: E402
 from coopt_soft_fem.reduction import ecsw as E  # noqa: E402
 from coopt_soft_fem.reduction.part import PartReduction  # noqa: E402
-from coopt_soft_fem.reduction.pod import orthonormal_basis  # noqa: E402
+from coopt_soft_fem.reduction.pod import orthonormal_basis, pod_basis  # noqa: E402
 from coopt_soft_fem.reduction.snapshots import animate  # noqa: E402
 
 EXTRA_DESIGNS = [((1, 0, 0, 0, 0, 0, 0, 0), 0.5), ((1, 0, 0, 2, 0, 0, 0, 0), 0.5), ((1, 2, 0, 0, 0, 0, 0, 0), 0.5),
@@ -394,6 +400,34 @@ def stiffness_scaled(red: PartReduction, scale: float) -> PartReduction:
     return dataclasses.replace(red, weights=np.asarray(red.weights) * (1.0 + scale))
 
 
+ORACLE_TOLS = (1e-3, 1e-4, 1e-5, 1e-6)
+
+
+def oracle_galerkin(leg: PartReduction, dsk: PartReduction, full: dict, tol: float) -> dict:
+    """Each 6-s animation on the bases of ``leg`` and ``dsk`` plus the POD (at ``tol``) of the part shapes
+    of its own full-order run ``full[name]``, every element at weight 1, against that run."""
+    from refined_mesh import part_displacements
+
+    leg_mesh, disk_mesh = crawler_meshes(LegGeometry())
+    out = {}
+    for name, (design, nreg, targets) in br.animations(6.0).items():
+        model = ReducedModel(crawler_scene(design, LegGeometry(), SimParams(), leg, dsk))
+        shapes = part_displacements(model, full[name]["positions"])
+        reds = [PartReduction(orthonormal_basis([red.basis, pod_basis(np.concatenate(own), tol)[0]]),
+                              np.arange(mesh.num_tets), np.ones(mesh.num_tets), red.mesh_key)
+                for red, own, mesh in ((leg, shapes[1:], leg_mesh), (dsk, shapes[:1], disk_mesh))]
+        c0 = time.process_time()
+        res = animate(design, nreg, targets, 6.0, LegGeometry(), SimParams(), rate=br.RATE, every=5,
+                      model_cls=ReducedModel, leg_reduction=reds[0], disk_reduction=reds[1])
+        m = br.metrics(full[name], res)
+        out[name] = {k: m[k] for k in ("rel_rms", "distance_full_cm", "distance_reduced_cm", "distance_rel_err")}
+        out[name].update(leg_modes=reds[0].num_modes, disk_modes=reds[1].num_modes,
+                         cpu_s=time.process_time() - c0, unstable=bool(res["unstable"]))
+        print(f"oracle {tol:g} {name}: {reds[0].num_modes} leg / {reds[1].num_modes} disk modes, "
+              f"node error {m['rel_rms'] * 100:.3f}%", flush=True)
+    return out
+
+
 def sensitivity(name: str, seconds: float = 6.0) -> dict:
     """The full model against itself with :func:`bench_reduction.perturbed` ``(name)``: the node error and
     distances no reduced model can be expected to beat on these animations, or (a material change) what a
@@ -635,6 +669,12 @@ def main() -> None:
             scaled = evaluate(stiffness_scaled(leg, scale), stiffness_scaled(dsk, scale), full)
             put(f"stiffness_scale/{scale:+g}", scaled,
                 f"shipped reduction, every ECSW weight (elastic force and tangent) times 1 {scale:+g} (6 s)")
+    if args.stage == "oracle":
+        full = br.run_full(6.0)
+        for tol in ORACLE_TOLS:
+            put(f"oracle_galerkin/{tol:g}", oracle_galerkin(leg, dsk, full, tol),
+                f"shipped bases plus the POD (tolerance {tol:g}) of each animation's own full-order shapes, "
+                "all elements at weight 1 (6 s)")
     if args.stage == "plot":
         plot_tradeoff(json.loads(path.read_text()), br.OUT / "accuracy_vs_speed.png")
     for stage, seconds in (("gaits", 6.0), ("gaits_20s", 20.0)):

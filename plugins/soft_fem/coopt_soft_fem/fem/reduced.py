@@ -305,20 +305,21 @@ def _floor_contact(q: np.ndarray, qd: np.ndarray, index: np.ndarray, phz: np.nda
 
     Returns:
         ``(k_max, force (P, m), h Cz + h^2 Kz (P, m, m), xy rows (P, 2 k_max, m), fn (P, k_max),
-        v0 (P, k_max, 2))``.
+        v0 (P, k_max, 2))``. ``force`` is the penalty force only: the step's right-hand side takes
+        ``h f - (h Cz + h^2 Kz) qd``, whose ``- h Cz qd`` is the damping force at the current velocity
+        (as for Rayleigh damping), so adding ``- Cz qd`` to ``f`` as well would count it twice.
     """
     P, n, m = phz.shape
-    z, vz = np.empty((P, n)), np.empty((P, n))
+    z = np.empty((P, n))
     counts = np.zeros(P, dtype=np.int64)
     for p in range(P):
         for j in range(m):
             qq[p, j, 0], qq[p, j, 1] = q[index[p, j]], qd[index[p, j]]
         for i in range(n):
-            zi, vi = rest_z[p, i], 0.0
+            zi = rest_z[p, i]
             for j in range(m):
                 zi += phz[p, i, j] * qq[p, j, 0]
-                vi += phz[p, i, j] * qq[p, j, 1]
-            z[p, i], vz[p, i] = zi, vi
+            z[p, i] = zi
             counts[p] += zi < floor_z
     kmax = counts.max()
     rxy, fn, v0 = np.zeros((P, 2 * kmax, m)), np.zeros((P, kmax)), np.zeros((P, kmax, 2))
@@ -332,9 +333,8 @@ def _floor_contact(q: np.ndarray, qd: np.ndarray, index: np.ndarray, phz: np.nda
             if not z[p, i] < floor_z:
                 continue
             fn[p, c] = max(-stiffness * (z[p, i] - floor_z), 0.0)
-            load = fn[p, c] - damping * vz[p, i]
             for a in range(m):
-                force[p, a] += phz[p, i, a] * load
+                force[p, a] += phz[p, i, a] * fn[p, c]
                 for b in range(m):
                     kmat[p, a, b] += phz[p, i, a] * (weight * phz[p, i, b])
             for d in range(2):
@@ -358,8 +358,7 @@ def _floor_contact_blas(q: np.ndarray, qd: np.ndarray, index: np.ndarray, phz: n
     nodes' rows only."""
     P, _, m = phz.shape
     qq[:, :, 0], qq[:, :, 1] = q[index], qd[index]
-    zv = np.matmul(phz, qq)  # (P, n, 2): heights above rest and vertical speeds
-    z = zv[:, :, 0] + rest_z
+    z = np.matmul(phz, qq[:, :, 0:1])[:, :, 0] + rest_z  # (P, n) heights
     touching = [np.flatnonzero(z[p] < floor_z) for p in range(P)]
     kmax = max(len(t) for t in touching)
     rxy, fn, v0 = np.zeros((P, 2 * kmax, m)), np.zeros((P, kmax)), np.zeros((P, kmax, 2))
@@ -372,7 +371,7 @@ def _floor_contact_blas(q: np.ndarray, qd: np.ndarray, index: np.ndarray, phz: n
             continue
         rows = phz[p, nodes]  # (k, m)
         fn[p, :k] = np.maximum(-stiffness * (z[p, nodes] - floor_z), 0.0)
-        force[p] = (fn[p, :k] - damping * zv[p, nodes, 1]) @ rows
+        force[p] = fn[p, :k] @ rows
         kmat[p] = (scale * weight) * (rows.T @ rows)
         xy = phxy[p, nodes]  # (k, 2, m)
         rxy[p, : 2 * k] = xy.reshape(2 * k, m)
@@ -669,7 +668,7 @@ class _Contact:
         """Normal contact at global coordinates ``q`` and velocities ``qd``, time step ``h``.
 
         Returns:
-            ``None`` if no node touches, else ``(force (P, m), h Cz + h^2 Kz (P, m, m), friction)``
+            ``None`` if no node touches, else ``(penalty force (P, m), h Cz + h^2 Kz (P, m, m), friction)``
             with ``friction = (xy rows (P, 2k, m), fn (P, k), v0 (P, k, 2))``. Rows past a part's
             touching nodes are padding with zero rows and zero normal force.
         """

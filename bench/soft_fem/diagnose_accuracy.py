@@ -3,7 +3,7 @@
 Usage:
     python bench/soft_fem/diagnose_accuracy.py [--stage projection|galerkin|ecsw|snapshots|drift|
         interfaces|ties|nodes_ties|root_ties|gait_snapshots|gaits|gaits_20s|distances_20s|
-        sensitivity_<name>|stiffness_scale|oracle|flexibility|plot|all]
+        sensitivity_<name>|stiffness_scale|oracle|presets|presets_20s|flexibility|plot|all]
         [--only VARIANT,...] [--out JSON]
 
 Needs the cached full-order animations of ``bench_reduction.py --stage full`` (6 s each); the
@@ -63,7 +63,9 @@ Richer snapshots (session 9; the slow half ``gait_snapshots``, about 19 CPU-minu
   full-order part shapes, every element at weight 1 (a diagnostic that trains on the test; no real
   reduction has these bases). With the compared run inside the span, a consistent Galerkin model
   reproduces it, so an error that does not fall with the tolerance is the reduced equations', not the
-  basis's (a few CPU-minutes).
+  basis's (a few CPU-minutes);
+- ``presets`` / ``presets_20s``: the shipped default reduction and ``sim.preset=accurate`` on the four
+  test animations over 6 s / 20 s (the 20-s full runs, about 5 CPU-minutes, are cached).
 
 Adds its results to ``bench/soft_fem/results/accuracy_diagnosis.json`` (or ``--out``), re-reading it
 before each write, so stages can run side by side.
@@ -94,6 +96,7 @@ from coopt_soft_fem.reduction import build as B  # noqa: E402
 from coopt_soft_fem.reduction import ecsw as E  # noqa: E402
 from coopt_soft_fem.reduction.part import PartReduction  # noqa: E402
 from coopt_soft_fem.reduction.pod import orthonormal_basis, pod_basis  # noqa: E402
+from coopt_soft_fem.reduction.presets import get_preset  # noqa: E402
 from coopt_soft_fem.reduction.snapshots import animate  # noqa: E402
 
 EXTRA_DESIGNS = [((1, 0, 0, 0, 0, 0, 0, 0), 0.5), ((1, 0, 0, 2, 0, 0, 0, 0), 0.5), ((1, 2, 0, 0, 0, 0, 0, 0), 0.5),
@@ -675,6 +678,13 @@ def main() -> None:
             put(f"oracle_galerkin/{tol:g}", oracle_galerkin(leg, dsk, full, tol),
                 f"shipped bases plus the POD (tolerance {tol:g}) of each animation's own full-order shapes, "
                 "all elements at weight 1 (6 s)")
+    for stage, seconds in (("presets", 6.0), ("presets_20s", 20.0)):
+        if args.stage == stage:
+            full = br.run_full(seconds)
+            for preset in ("default", "accurate"):
+                reds = B.load_reductions(LegGeometry(), preset=get_preset(preset) if preset != "default" else None)
+                put(f"{stage}/{preset}", evaluate(*reds, full, seconds=seconds),
+                    f"sim.preset={preset} on the test animations ({seconds:g} s)")
     if args.stage == "plot":
         plot_tradeoff(json.loads(path.read_text()), br.OUT / "accuracy_vs_speed.png")
     for stage, seconds in (("gaits", 6.0), ("gaits_20s", 20.0)):

@@ -52,9 +52,9 @@ PRESETS: dict[str, ReductionPreset] = {
     "accurate": ReductionPreset(
         "accurate",
         "139 leg modes / 614 ECSW elements, 91 disk modes / every element, from the hypercube snapshots "
-        "plus 10 random crawling gaits: relative RMS node error 0.57-2.05% on the four 6-s test animations "
-        "and 20-s crawl distances within 2.3% of full order, at about 1/5 of the full-order cost "
-        "(the default reduction: 4.4-9.7%, 71-133x faster)",
+        "plus 10 random crawling gaits: relative RMS node error 0.28-0.92% on the four 6-s test animations "
+        "and 0.44-1.03% over 20 s, 20-s crawl distances within 2.6% of full order, at 1/4-1/9 of the "
+        "full-order cost (the default reduction: 4.7-9.8%, 58-83x faster)",
         leg=PartRecipe(3e-4, 1e-4, 400),
         disk=PartRecipe(1e-4, 1e-3, 0),
         gait_snapshots=10,

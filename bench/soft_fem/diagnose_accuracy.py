@@ -681,10 +681,10 @@ def main() -> None:
     for stage, seconds in (("presets", 6.0), ("presets_20s", 20.0)):
         if args.stage == stage:
             full = br.run_full(seconds)
-            for preset in ("default", "accurate"):
-                reds = B.load_reductions(LegGeometry(), preset=get_preset(preset) if preset != "default" else None)
-                put(f"{stage}/{preset}", evaluate(*reds, full, seconds=seconds),
-                    f"sim.preset={preset} on the test animations ({seconds:g} s)")
+            for name, preset in (("default", None), ("accurate", get_preset("accurate"))):
+                reds = B.load_reductions(LegGeometry(), preset=preset)
+                put(f"{stage}/{name}", evaluate(*reds, full, seconds=seconds),
+                    f"sim.preset={name} on the test animations ({seconds:g} s)")
     if args.stage == "plot":
         plot_tradeoff(json.loads(path.read_text()), br.OUT / "accuracy_vs_speed.png")
     for stage, seconds in (("gaits", 6.0), ("gaits_20s", 20.0)):

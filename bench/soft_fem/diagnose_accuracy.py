@@ -3,7 +3,7 @@
 Usage:
     python bench/soft_fem/diagnose_accuracy.py [--stage projection|galerkin|ecsw|snapshots|drift|
         interfaces|ties|nodes_ties|root_ties|gait_snapshots|gaits|gaits_20s|distances_20s|
-        sensitivity_<name>|stiffness_scale|oracle|presets|presets_20s|flexibility|plot|all]
+        sensitivity_<name>|stiffness_scale|oracle|consistency|presets|presets_20s|flexibility|plot|all]
         [--only VARIANT,...] [--out JSON]
 
 Needs the cached full-order animations of ``bench_reduction.py --stage full`` (6 s each); the
@@ -64,6 +64,10 @@ Richer snapshots (session 9; the slow half ``gait_snapshots``, about 19 CPU-minu
   reduction has these bases). With the compared run inside the span, a consistent Galerkin model
   reproduces it, so an error that does not fall with the tolerance is the reduced equations', not the
   basis's (a few CPU-minutes);
+- ``consistency``: one reduced step against one full step from the same state inside the reduced model's
+  span (two legs; bases as in ``oracle`` at 1e-6), without friction (the reduced step must be the
+  Galerkin projection of the full step's linear system, to round-off) and with it (what the friction
+  schedule's probing solve makes basis-dependent) (about a CPU-minute);
 - ``presets`` / ``presets_20s``: the shipped default reduction and ``sim.preset=accurate`` on the four
   test animations over 6 s / 20 s (the 20-s full runs, about 5 CPU-minutes, are cached).
 
@@ -406,19 +410,27 @@ def stiffness_scaled(red: PartReduction, scale: float) -> PartReduction:
 ORACLE_TOLS = (1e-3, 1e-4, 1e-5, 1e-6)
 
 
-def oracle_galerkin(leg: PartReduction, dsk: PartReduction, full: dict, tol: float) -> dict:
-    """Each 6-s animation on the bases of ``leg`` and ``dsk`` plus the POD (at ``tol``) of the part shapes
-    of its own full-order run ``full[name]``, every element at weight 1, against that run."""
+def oracle_reductions(design, positions: np.ndarray, leg: PartReduction, dsk: PartReduction, tol: float,
+                      params: SimParams | None = None) -> tuple[PartReduction, PartReduction]:
+    """The leg's and the disk's bases plus the POD (at ``tol``) of the part shapes in the recorded frames
+    ``positions (T, N, 3)`` of design ``design``, every element at weight 1."""
     from refined_mesh import part_displacements
 
     leg_mesh, disk_mesh = crawler_meshes(LegGeometry())
+    model = ReducedModel(crawler_scene(design, LegGeometry(), params or SimParams(), leg, dsk))
+    shapes = part_displacements(model, positions)
+    leg_red, disk_red = (PartReduction(orthonormal_basis([red.basis, pod_basis(np.concatenate(own), tol)[0]]),
+                                       np.arange(mesh.num_tets), np.ones(mesh.num_tets), red.mesh_key)
+                         for red, own, mesh in ((leg, shapes[1:], leg_mesh), (dsk, shapes[:1], disk_mesh)))
+    return leg_red, disk_red
+
+
+def oracle_galerkin(leg: PartReduction, dsk: PartReduction, full: dict, tol: float) -> dict:
+    """Each 6-s animation on the bases of ``leg`` and ``dsk`` plus the POD (at ``tol``) of the part shapes
+    of its own full-order run ``full[name]``, every element at weight 1, against that run."""
     out = {}
     for name, (design, nreg, targets) in br.animations(6.0).items():
-        model = ReducedModel(crawler_scene(design, LegGeometry(), SimParams(), leg, dsk))
-        shapes = part_displacements(model, full[name]["positions"])
-        reds = [PartReduction(orthonormal_basis([red.basis, pod_basis(np.concatenate(own), tol)[0]]),
-                              np.arange(mesh.num_tets), np.ones(mesh.num_tets), red.mesh_key)
-                for red, own, mesh in ((leg, shapes[1:], leg_mesh), (dsk, shapes[:1], disk_mesh))]
+        reds = oracle_reductions(design, full[name]["positions"], leg, dsk, tol)
         c0 = time.process_time()
         res = animate(design, nreg, targets, 6.0, LegGeometry(), SimParams(), rate=br.RATE, every=5,
                       model_cls=ReducedModel, leg_reduction=reds[0], disk_reduction=reds[1])
@@ -428,6 +440,105 @@ def oracle_galerkin(leg: PartReduction, dsk: PartReduction, full: dict, tol: flo
                          cpu_s=time.process_time() - c0, unstable=bool(res["unstable"]))
         print(f"oracle {tol:g} {name}: {reds[0].num_modes} leg / {reds[1].num_modes} disk modes, "
               f"node error {m['rel_rms'] * 100:.3f}%", flush=True)
+    return out
+
+
+CONSISTENCY_STEPS = (20, 60, 150, 300, 450, 590)
+
+
+def consistency(leg: PartReduction, dsk: PartReduction, name: str = "two_legs_90deg", tol: float = 1e-6,
+                friction: float = 1.2, steps: int = 600) -> dict:
+    """One reduced step against one full-order step from the same state, inside the reduced model's span.
+
+    The full model runs ``steps`` steps of animation ``name`` (default mesh, Coulomb coefficient
+    ``friction``); the bases are the shipped ones plus the POD of that run's shapes at ``tol``, every
+    element at weight 1 (:func:`oracle_reductions`). At each of :data:`CONSISTENCY_STEPS` the recorded state
+    is projected onto the bases (so both models start from the same, representable state) and stepped by
+    both. Without friction, the reduced velocity change must be the Galerkin solution of the full step's
+    linear system projected onto the world-frame bases (``Phi^T A Phi dq = Phi^T b``): a consistent reduced
+    model leaves only round-off (the check that found the floor damping counted twice). With friction,
+    each model sets its friction coefficients from its own probing solve, so the difference is how much the
+    friction schedule depends on the basis. Relative figures are of the step's velocity change."""
+    import scipy.sparse as sp
+    from coopt_soft_fem.fem import model as model_module
+    from coopt_soft_fem.fem.contact import ContactParams
+    from coopt_soft_fem.fem.model import FullModel
+
+    params = SimParams(contact=ContactParams(friction=friction), row_precision="double")
+    design, nreg, targets = br.animations(6.0)[name]
+    scene = crawler_scene(design, LegGeometry(), params)
+    scene.n_regulators = nreg
+    full, h = FullModel(scene), params.dt
+    states, pressures, p = [(full.x.copy(), full.v.copy())], [], np.zeros(nreg)
+    for k in range(steps):
+        p = p + np.clip(np.asarray(targets(k * h)) - p, -br.RATE * h, br.RATE * h)
+        pressures.append(p.copy())
+        if not full.step(p):
+            raise SystemExit(f"full-order run unstable at step {k}: {full.reason}")
+        states.append((full.x.copy(), full.v.copy()))
+    reds = oracle_reductions(design, np.array([x for x, _ in states]), leg, dsk, tol, params)
+    red_scene = crawler_scene(design, LegGeometry(), params, *reds)
+    red_scene.n_regulators = nreg
+    red = ReducedModel(red_scene)
+    # world-frame basis of every part: v = phi_world qd, x = rest + phi_world q in each part's frame
+    phi_world = np.zeros((3 * full.n, red.size))
+    for i in range(len(red.scene.parts)):
+        gi, g = red.where[i]
+        grp = red.groups[gi]
+        rows = slice(3 * red.offsets[i], 3 * red.offsets[i + 1])
+        phi_world[rows, grp.idx[g]] = np.einsum("ij,njm->nim", grp.rot[g], grp.phi).reshape(-1, grp.m)
+
+    def to_reduced(x: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        q, qd = np.zeros(red.size), np.zeros(red.size)
+        for i in range(len(red.scene.parts)):
+            gi, g = red.where[i]
+            grp = red.groups[gi]
+            part = slice(red.offsets[i], red.offsets[i + 1])
+            phi = grp.phi.reshape(-1, grp.m)
+            q[grp.idx[g]] = phi.T @ ((x[part] - grp.trans[g]) @ grp.rot[g] - grp.rest).ravel()
+            qd[grp.idx[g]] = phi.T @ (v[part] @ grp.rot[g]).ravel()
+        return q, qd
+
+    out = {"leg_modes": reds[0].num_modes, "disk_modes": reds[1].num_modes, "friction": friction, "steps": {}}
+    coefficients: list[np.ndarray] = []
+    schedule = model_module.friction_schedule
+
+    def recording_schedule(*args, **kwargs) -> np.ndarray:
+        coefficients.append(schedule(*args, **kwargs))
+        return coefficients[-1]
+
+    model_module.friction_schedule = recording_schedule  # the full step's friction coefficients, for Galerkin
+    for k in CONSISTENCY_STEPS:
+        q, qd = to_reduced(*states[k])
+        red.q, red.qd = q.copy(), qd.copy()
+        full.x, full.v = red.positions().copy(), (phi_world @ qd).reshape(-1, 3)
+        data, rhs, contact = full._linear_system(pressures[k], h)
+        v0 = full.v.ravel().copy()
+        coefficients.clear()
+        if not (full.step(pressures[k]) and red.step(pressures[k])):
+            raise SystemExit(f"step {k} unstable")
+        if coefficients:  # the full step's friction, as _trial adds it to the x and y rows of the sliding nodes
+            act = full.contact_nodes[contact.active]
+            rows, c2 = np.concatenate([3 * act, 3 * act + 1]), np.tile(coefficients[-1], 2)
+            data, rhs = data.copy(), rhs.copy()
+            data[full._pos_diag[rows]] += h * c2
+            rhs[rows] -= h * c2 * v0[rows]
+        matrix = sp.csr_matrix(full._matrix(data))
+        dv_full, dq_red = full.v.ravel() - v0, red.qd - qd
+        dq_galerkin = np.linalg.solve(phi_world.T @ (matrix @ phi_world), phi_world.T @ rhs)
+        scale = float(np.linalg.norm(dv_full))
+
+        def rel(dv: np.ndarray, scale: float = scale) -> float:
+            return float(np.linalg.norm(dv)) / scale
+
+        row = {"dv_norm": scale,
+               "reduced_vs_full": rel(phi_world @ dq_red - dv_full),
+               "projection_of_full": rel(phi_world @ (phi_world.T @ dv_full) - dv_full),
+               "galerkin_vs_full": rel(phi_world @ dq_galerkin - dv_full),
+               "reduced_vs_galerkin": rel(phi_world @ (dq_red - dq_galerkin))}
+        out["steps"][str(k)] = row
+        print(f"mu {friction:g}, step {k}: " + ", ".join(f"{key} {val:.2e}" for key, val in row.items()), flush=True)
+    model_module.friction_schedule = schedule
     return out
 
 
@@ -678,6 +789,13 @@ def main() -> None:
             put(f"oracle_galerkin/{tol:g}", oracle_galerkin(leg, dsk, full, tol),
                 f"shipped bases plus the POD (tolerance {tol:g}) of each animation's own full-order shapes, "
                 "all elements at weight 1 (6 s)")
+    if args.stage == "consistency":
+        report = json.loads(path.read_text()) if path.exists() else {}
+        report["consistency"] = {
+            "what": "one reduced step vs one full step from the same in-span state (two legs, shipped bases + POD "
+                    "1e-6 of the run's own shapes, all elements); relative to the step's velocity change",
+            "result": {f"mu_{mu:g}": consistency(leg, dsk, friction=mu) for mu in (0.0, 1.2)}}
+        path.write_text(json.dumps(report, indent=2))
     for stage, seconds in (("presets", 6.0), ("presets_20s", 20.0)):
         if args.stage == stage:
             full = br.run_full(seconds)

@@ -19,7 +19,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
-from coopt_soft_fem.fem.contact import friction_coefficient, friction_schedule, normal_contact
+from coopt_soft_fem.fem.contact import NormalContact, friction_coefficient, friction_schedule, normal_contact
 from coopt_soft_fem.fem.elements import elastic_forces, element_data, tangent_blocks
 from coopt_soft_fem.fem.pressure import pressure_forces, pressure_jacobian_blocks
 from coopt_soft_fem.fem.scene import Scene
@@ -291,17 +291,16 @@ class FullModel(ModelBase):
         """Number of elements turned inside out (or flat) at positions ``x``."""
         return int(np.count_nonzero(self._signed_volumes(x) * self._rest_sign <= 0))
 
-    def _trial(self, p: np.ndarray, h: float) -> tuple[bool, str]:
-        """A linearised backward-Euler step of length ``h``, committed only if it is plausible."""
+    def _linear_system(self, p: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, NormalContact]:
+        """The linearised backward-Euler step of length ``h`` without friction: CSC data of its matrix
+        (:meth:`_matrix`), its right-hand side (the velocity change solves it) and the normal contact."""
         prm = self.scene.params
         a, b = prm.rayleigh_mass, prm.rayleigh_stiffness
         x, v = self.x, self.v
         f, (rot, p_face, cs) = self._forces(x, v, p, tangent=True)
         kel, kother = self._tangent(x, rot, p_face, cs)
-        nd = 3 * self.n
         cdiag = np.zeros((self.n, 3))
-        cn = self.contact_nodes
-        cdiag[cn, 2] = cs.cz
+        cdiag[self.contact_nodes, 2] = cs.cz
         mdiag = np.repeat(self.mass, 3)
         kel_m, koth_m = self._matrix(kel), self._matrix(kother)
         vf = v.ravel()
@@ -309,11 +308,21 @@ class FullModel(ModelBase):
         rhs0 = h * (f.ravel() - a * mdiag * vf - b * kel_v) - h * h * (kel_v + koth_m @ vf)
         data0 = h * (h + b) * kel + h * h * kother
         data0[self._pos_diag] += (1 + h * a) * mdiag + h * cdiag.ravel()
-        fixed = self.fixed_nodes.size > 0
-        if fixed:
+        if self.fixed_nodes.size:
             data0 = data0 * self._keep
             data0[self._pos_diag[self._fixed_dof]] = 1.0
             rhs0[self._fixed_dof] = 0.0
+        return data0, rhs0, cs
+
+    def _trial(self, p: np.ndarray, h: float) -> tuple[bool, str]:
+        """A linearised backward-Euler step of length ``h``, committed only if it is plausible."""
+        prm = self.scene.params
+        x, v = self.x, self.v
+        nd = 3 * self.n
+        cn = self.contact_nodes
+        vf = v.ravel()
+        fixed = self.fixed_nodes.size > 0
+        data0, rhs0, cs = self._linear_system(p, h)
         solve = lambda d, r: factorize(self._matrix(d)).solve(r).reshape(-1, 3)  # noqa: E731
         dv = solve(data0, rhs0)
         if np.any(cs.active):

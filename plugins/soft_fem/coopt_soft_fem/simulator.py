@@ -12,7 +12,7 @@ from coopt_core.errors import ConfigError, did_you_mean
 from coopt_core.simulator import EpisodicSimulator
 from coopt_core.task import Task
 from coopt_soft_fem.env import CrawlerEnv, PressureMap
-from coopt_soft_fem.fem.contact import ContactParams
+from coopt_soft_fem.fem.contact import FRICTION_SOLVERS, ContactParams
 from coopt_soft_fem.fem.mesh import LegGeometry, check_pressure_top
 from coopt_soft_fem.fem.model import FullModel
 from coopt_soft_fem.fem.reduced import ReducedModel, check_row_precision
@@ -36,6 +36,10 @@ class SoftFemSimulator(EpisodicSimulator):
         rayleigh_mass: Rayleigh mass coefficient.
         rayleigh_stiffness: Rayleigh stiffness coefficient.
         friction: Coulomb coefficient with the floor.
+        friction_solver: How each implicit step meets the regularised friction law: ``schedule`` (one
+            probing solve, three linear solves a step, the law met only approximately) or ``newton``
+            (refined by Newton's method until it holds to 1e-6 of the Coulomb force; see
+            :class:`~coopt_soft_fem.fem.contact.ContactParams`).
         p_max: Largest regulator pressure (real kPa).
         rate: Regulator slew rate (real kPa/s).
         control_period: Seconds per action.
@@ -53,7 +57,8 @@ class SoftFemSimulator(EpisodicSimulator):
 
     def __init__(self, mode: str = "reduced", mode_tol: float = 0.0032, hyper_tol: float = 0.001,
                  preset: str | None = None, dt: float = 0.01, rayleigh_mass: float = 0.1,
-                 rayleigh_stiffness: float = 0.1, friction: float = 1.2, p_max: float = 90.0, rate: float = 150.0,
+                 rayleigh_stiffness: float = 0.1, friction: float = 1.2, friction_solver: str = "schedule",
+                 p_max: float = 90.0, rate: float = 150.0,
                  control_period: float = 1.0,
                  pressure_map: dict | None = None, tangent_every: int = 1, row_precision: str = "auto",
                  leg: dict | None = None, workers: int | None = 1) -> None:
@@ -63,6 +68,10 @@ class SoftFemSimulator(EpisodicSimulator):
         if not 0 < dt <= 0.05:
             raise ConfigError(f"sim.dt must lie in (0, 0.05] s; got {dt!r}.")
         check_row_precision(row_precision, "sim.row_precision")
+        if friction_solver not in FRICTION_SOLVERS:
+            raise ConfigError(f"sim.friction_solver '{friction_solver}' is not a friction solver."
+                              f"{did_you_mean(friction_solver, FRICTION_SOLVERS)} "
+                              f"Valid options: {', '.join(repr(m) for m in FRICTION_SOLVERS)}.")
         self.preset = None if preset is None else get_preset(str(preset))
         if not 0 < p_max <= 200:
             raise ConfigError(f"sim.p_max must lie in (0, 200] kPa; got {p_max!r}.")
@@ -80,7 +89,8 @@ class SoftFemSimulator(EpisodicSimulator):
         self.mode = mode
         self.mode_tol, self.hyper_tol = float(mode_tol), float(hyper_tol)
         self.params = SimParams(dt=dt, rayleigh_mass=rayleigh_mass, rayleigh_stiffness=rayleigh_stiffness,
-                                contact=ContactParams(friction=friction), tangent_every=int(tangent_every),
+                                contact=ContactParams(friction=friction, solver=friction_solver),
+                                tangent_every=int(tangent_every),
                                 row_precision=row_precision)
         self.p_max, self.rate, self.control_period = float(p_max), float(rate), float(control_period)
         if workers is not None and int(workers) < 1:

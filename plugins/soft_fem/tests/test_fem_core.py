@@ -101,14 +101,14 @@ def test_cantilever_matches_beam_theory():
     assert errors[1] < 0.2
 
 
-def _block_on_slope(angle_deg: float, seconds: float = 0.6):
+def _block_on_slope(angle_deg: float, seconds: float = 0.6, solver: str = "schedule"):
     g = 9800.0
     th = np.radians(angle_deg)
     # flat, so it cannot tip over before it slides (tipping needs tan(angle) > 20 / 4)
     cube = M.box((20, 20, 4), (2, 2, 1), M.Material(5000.0, 0.3), 0.01)
     cube.node_sets["contact"] = np.nonzero(cube.nodes[:, 2] < 1e-9)[0]
     prm = SimParams(gravity=(g * np.sin(th), 0.0, -g * np.cos(th)), rayleigh_mass=0.0, rayleigh_stiffness=0.0,
-                    contact=ContactParams(stiffness=5000.0, friction=1.2, slip_velocity=0.05))
+                    contact=ContactParams(stiffness=5000.0, friction=1.2, slip_velocity=0.05, solver=solver))
     model = FullModel(Scene([Part(cube)], params=prm))
     for _ in range(10):  # settle
         model.step(np.zeros(1))
@@ -120,21 +120,94 @@ def _block_on_slope(angle_deg: float, seconds: float = 0.6):
     return model.x[:, 0].mean() - x0 - v0 * t, t, g * (np.sin(th) - 1.2 * np.cos(th))
 
 
+@pytest.mark.parametrize("solver", ["schedule", "newton"])
 @pytest.mark.parametrize("angle", [30.0, 45.0, 49.0])
-def test_block_sticks_below_friction_angle(angle):
+def test_block_sticks_below_friction_angle(angle, solver):
     assert np.tan(np.radians(angle)) < 1.2
-    slide, t, _ = _block_on_slope(angle)
+    slide, t, _ = _block_on_slope(angle, solver=solver)
     # Only the regularised law's creep: steady speed eps * s / sqrt(1 - s^2) with s = tan / mu.
     s = np.tan(np.radians(angle)) / 1.2
     creep = 0.05 * s / np.sqrt(1 - s * s)
     assert abs(slide) < 1.5 * creep * t + 0.02
 
 
+@pytest.mark.parametrize("solver", ["schedule", "newton"])
 @pytest.mark.parametrize("angle", [55.0, 65.0])
-def test_block_slides_above_friction_angle(angle):
-    slide, t, accel = _block_on_slope(angle)
+def test_block_slides_above_friction_angle(angle, solver):
+    slide, t, accel = _block_on_slope(angle, solver=solver)
     assert accel > 0
     assert slide == pytest.approx(0.5 * accel * t**2, rel=0.05)
+
+
+def _implicit_friction_residual(model: FullModel, p: np.ndarray) -> float:
+    """One step of ``model``; how far it is from the linearised backward-Euler step with the regularised
+    friction law at its own end-of-step slips, ``|A dv - b + h P^T F(u)|_1 / (h sum mu f_n)``."""
+    from coopt_soft_fem.fem.contact import regularised_friction
+
+    h, ctp = model.scene.params.dt, model.scene.params.contact
+    v0 = model.v.copy()
+    data, rhs, cs = model._linear_system(p, h)
+    assert model.step(p) and np.any(cs.active)
+    act = model.contact_nodes[cs.active]
+    force, _ = regularised_friction(model.v[act, :2], cs.fn[cs.active], ctp)
+    r = model._matrix(data) @ (model.v - v0).ravel() - rhs
+    r[3 * act] += h * force[:, 0]
+    r[3 * act + 1] += h * force[:, 1]
+    return float(np.abs(r).sum() / (h * ctp.friction * cs.fn[cs.active].sum()))
+
+
+def test_newton_friction_solves_the_implicit_law_the_schedule_approximates(leg):
+    """With ``solver="newton"`` a step on the floor is the implicit step with the regularised Coulomb law
+    at its end-of-step slips (to its 1e-6 tolerance); the one-shot schedule leaves a residual of a
+    sizeable fraction of the Coulomb force on this pressurised leg (the reason the solver exists)."""
+    residuals = {}
+    for solver in ("schedule", "newton"):
+        prm = SimParams(contact=ContactParams(solver=solver))
+        model = FullModel(Scene([Part(leg.transformed(np.eye(3), (0, 0, 0.5)), regulator=0)], params=prm))
+        for k in range(30):
+            model.step(np.array([10.0 * k]))
+        residuals[solver] = max(_implicit_friction_residual(model, np.array([300.0 + 20 * k])) for k in range(5))
+    assert residuals["newton"] < 1e-5
+    assert residuals["schedule"] > 1e-2
+
+
+def test_newton_friction_matches_an_independent_solution():
+    """:func:`~coopt_soft_fem.fem.contact.newton_friction` on a small dense coupled system (SPD matrix,
+    three touching nodes with sliding, sticking and in-between free slips) gives the solution that the
+    slow but monotone lagged-coefficient iteration converges to."""
+    from coopt_soft_fem.fem.contact import newton_friction, regularised_friction
+
+    rng = np.random.default_rng(3)
+    n, h = 9, 0.01
+    q = rng.normal(size=(n, n))
+    a = q @ q.T + n * np.eye(n)
+    b = rng.normal(size=n)
+    rows = np.array([0, 1, 3, 4, 6, 7])  # (x, y) of three nodes
+    v0 = np.array([[3.0, -1.0], [0.02, 0.01], [0.3, 0.2]])
+    fn = np.array([20.0, 2000.0, 300.0])
+    ctp = ContactParams()
+
+    def solve(hess, f0):
+        aa, rr = a.copy(), b.copy()
+        for i in range(3):
+            ix = rows[2 * i : 2 * i + 2]
+            aa[np.ix_(ix, ix)] += h * hess[i]
+            rr[ix] -= h * (f0[i] + hess[i] @ v0[i])
+        dv = np.linalg.solve(aa, rr)
+        return v0 + dv[rows].reshape(3, 2), dv
+
+    coef = ctp.friction * fn / np.sqrt((v0**2).sum(1) + ctp.slip_velocity**2)
+    dv, iterations, residual = newton_friction(solve, coef, fn, ctp)
+    assert residual <= ctp.tolerance and 0 < iterations < ctp.max_newton
+    for _ in range(5000):  # lagged viscous coefficients: monotone, linear convergence
+        u = solve(coef[:, None, None] * np.eye(2), np.zeros((3, 2)))[0]
+        coef = ctp.friction * fn / np.sqrt((u**2).sum(1) + ctp.slip_velocity**2)
+    u_ref, dv_ref = solve(coef[:, None, None] * np.eye(2), np.zeros((3, 2)))
+    force, _ = regularised_friction(u_ref, fn, ctp)
+    assert np.abs(force - coef[:, None] * u_ref).max() < 1e-9 * fn.max()  # the reference converged
+    assert np.allclose(dv, dv_ref, rtol=1e-5, atol=1e-6 * np.abs(dv_ref).max())
+    u = v0 + dv[rows].reshape(3, 2)
+    assert np.linalg.norm(u[0]) > 10 * ctp.slip_velocity > 100 * np.linalg.norm(u[1])  # slides / sticks
 
 
 def test_free_fall_is_implicit_euler():

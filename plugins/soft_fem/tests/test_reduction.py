@@ -97,14 +97,16 @@ def test_all_modes_all_elements_reproduce_full_model(tie):
     # Landing on the floor and pressurized there, with normal damping and friction: equal to
     # round-off at every step (the reduced step once counted the normal contact damping twice and
     # was 0.2 mm off here).
-    prm = SimParams()
-    full = FullModel(crawler_scene(design, TINY, prm, tie=tie))
-    red = ReducedModel(_identity_scene(design, prm, tie))
-    for k in range(25):
-        p = np.array([300.0 * min(1.0, k / 10), 0.0, 0.0])
-        assert full.step(p) and red.step(p)
-        assert np.abs(full.positions() - red.positions()).max() < 1e-8 * scale
-    assert np.count_nonzero(full.positions()[full.contact_nodes, 2] < prm.contact.floor_z) > 10
+    # The same with friction solved by Newton's method (anisotropic friction tangents in both models).
+    for solver in ("schedule", "newton"):
+        prm = SimParams(contact=ContactParams(solver=solver))
+        full = FullModel(crawler_scene(design, TINY, prm, tie=tie))
+        red = ReducedModel(_identity_scene(design, prm, tie))
+        for k in range(25):
+            p = np.array([300.0 * min(1.0, k / 10), 0.0, 0.0])
+            assert full.step(p) and red.step(p)
+            assert np.abs(full.positions() - red.positions()).max() < 1e-8 * scale
+        assert np.count_nonzero(full.positions()[full.contact_nodes, 2] < prm.contact.floor_z) > 10
 
 
 def test_single_precision_rows_track_double_precision(tiny_snapshots):

@@ -116,6 +116,8 @@ def test_bad_parameters_raise():
         SoftFemSimulator(row_precision="singel")
     with pytest.raises(ConfigError, match="sim.preset 'acurate' is not a reduction preset. Did you mean 'accurate'"):
         SoftFemSimulator(preset="acurate")
+    with pytest.raises(ConfigError, match="friction_solver 'newtn' .*Did you mean 'newton'.*'schedule', 'newton'"):
+        SoftFemSimulator(friction_solver="newtn")
     with pytest.raises(ConfigError, match="unknown field"):
         SoftFemSimulator(leg={"chambers": 3})
     with pytest.raises(ConfigError, match="'refine' must be an integer >= 1"):

@@ -13,6 +13,10 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from coopt_core.errors import ConfigError
+
+FRICTION_SOLVERS = ("schedule", "newton")
+
 
 @dataclass(frozen=True)
 class ContactParams:
@@ -24,7 +28,15 @@ class ContactParams:
         friction: Coulomb coefficient mu.
         slip_velocity: Regularisation velocity eps (mm/s) below which a node sticks.
         floor_z: Height of the floor plane.
-        iterations: Fixed-point refinements of the friction coefficients after the predictor.
+        iterations: Fixed-point refinements of the friction coefficients after the predictor
+            (``solver="schedule"`` only).
+        solver: ``"schedule"`` (one probing solve, then the coefficients of
+            :func:`friction_schedule`: three linear solves a step, the regularised law met only
+            approximately) or ``"newton"`` (the schedule's step refined by Newton's method on the coupled
+            law until it holds to ``tolerance``: :func:`newton_friction`).
+        tolerance: ``solver="newton"``: largest friction-force residual left, as a fraction of the
+            total Coulomb force ``sum(mu f_n)`` of the touching nodes.
+        max_newton: ``solver="newton"``: most Newton iterations a step.
     """
 
     stiffness: float = 2000.0
@@ -33,6 +45,13 @@ class ContactParams:
     slip_velocity: float = 0.1
     floor_z: float = 0.0
     iterations: int = 0
+    solver: str = "schedule"
+    tolerance: float = 1e-6
+    max_newton: int = 30
+
+    def __post_init__(self) -> None:
+        if self.solver not in FRICTION_SOLVERS:
+            raise ConfigError(f"Unknown friction solver {self.solver!r}; valid options: {', '.join(FRICTION_SOLVERS)}.")
 
 
 @dataclass
@@ -170,3 +189,64 @@ def friction_schedule(solve, free_speed: np.ndarray, fn: np.ndarray, dt: float, 
     for _ in range(params.iterations):
         coef = params.friction * fn / np.sqrt(solve(coef) ** 2 + eps * eps)
     return coef
+
+
+def regularised_friction(u: np.ndarray, fn: np.ndarray, params: ContactParams) -> tuple[np.ndarray, np.ndarray]:
+    """Friction force on the body and its slip-velocity tangent at end-of-step slips ``u (k, 2)``.
+
+    The force ``f = -mu f_n u / s`` (``s = sqrt(|u|^2 + eps^2)``) is returned with the sign of a
+    resistance, ``F = mu f_n u / s``, and ``H = dF/du = mu f_n (I / s - u u^T / s^3)`` (symmetric,
+    positive semi-definite: ``F`` is the gradient of the convex ``mu f_n (s - eps)``).
+
+    Returns:
+        ``(F (k, 2), H (k, 2, 2))``.
+    """
+    s = np.sqrt(np.einsum("ki,ki->k", u, u) + params.slip_velocity**2)
+    g = params.friction * fn / s
+    hess = g[:, None, None] * (np.eye(2) - u[:, :, None] * u[:, None, :] / (s * s)[:, None, None])
+    return g[:, None] * u, hess
+
+
+def newton_friction(solve, coef: np.ndarray, fn: np.ndarray, params: ContactParams) -> tuple[np.ndarray, int, float]:
+    """A step whose end-of-step slips meet the regularised friction law of the touching nodes.
+
+    ``solve(H, f0)`` must solve the step with the friction resistance linearised as ``f0 + H u``
+    (``H (k, 2, 2)``, ``f0 (k, 2)``; the viscous law of :func:`friction_schedule` is ``H = c I``,
+    ``f0 = 0``) and return ``(u (k, 2), x)``: the end-of-step slips and the step's solution as a flat
+    array (both linear in the right-hand side). Starting from the viscous step with coefficients
+    ``coef``, Newton's method on the coupled system ``A dv = b - h P^T F(u)`` takes the linearisation
+    at the latest slips; a backtracking line search on the squared residual keeps every iterate
+    better than the last. The residual of a point between two solutions needs no solve: both solve
+    their own linear systems exactly, so their combination leaves ``h P^T`` (the true force minus the
+    combined linear ones).
+
+    Returns:
+        ``(x, iterations, residual)``: the solution, Newton iterations used, and the residual left as a
+        fraction of ``sum(mu f_n)`` (at most ``params.tolerance`` unless ``params.max_newton`` ran out).
+    """
+    scale = max(float(np.sum(params.friction * fn)), 1e-300)
+    hess = coef[:, None, None] * np.eye(2)
+    f0 = np.zeros((coef.size, 2))
+    u, x = solve(hess, f0)
+    lin = np.einsum("kij,kj->ki", hess, u)  # the linear force this solution balances
+    force, hess = regularised_friction(u, fn, params)
+    res = force - lin
+    merit = float(np.abs(res).sum()) / scale
+    it = 0
+    while merit > params.tolerance and it < params.max_newton:
+        it += 1
+        u_new, x_new = solve(hess, force - np.einsum("kij,kj->ki", hess, u))
+        lin_new = force + np.einsum("kij,kj->ki", hess, u_new - u)
+        t = 1.0
+        while True:
+            u_t = u + t * (u_new - u)
+            f_t, h_t = regularised_friction(u_t, fn, params)
+            res_t = f_t - (lin + t * (lin_new - lin))
+            merit_t = float(np.abs(res_t).sum()) / scale
+            if merit_t < merit or t < 1e-3:
+                break
+            t *= 0.5
+        if merit_t >= merit:  # no decrease along the Newton direction: keep the best iterate
+            break
+        u, x, lin, force, hess, merit = u_t, x + t * (x_new - x), lin + t * (lin_new - lin), f_t, h_t, merit_t
+    return x, it, merit

@@ -19,7 +19,13 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
-from coopt_soft_fem.fem.contact import NormalContact, friction_coefficient, friction_schedule, normal_contact
+from coopt_soft_fem.fem.contact import (
+    NormalContact,
+    friction_coefficient,
+    friction_schedule,
+    newton_friction,
+    normal_contact,
+)
 from coopt_soft_fem.fem.elements import elastic_forces, element_data, tangent_blocks
 from coopt_soft_fem.fem.pressure import pressure_forces, pressure_jacobian_blocks
 from coopt_soft_fem.fem.scene import Scene
@@ -177,6 +183,19 @@ class FullModel(ModelBase):
             fixed_dof[3 * self.fixed_nodes + k] = True
         self._fixed_dof = fixed_dof
         self._keep = ~(fixed_dof[self._indices] | np.repeat(fixed_dof, np.diff(self._indptr)))
+        # positions of each contact node's (x, y) and (y, x) entries, for anisotropic friction tangents
+        cn = self.contact_nodes
+        self._pos_xy = self._position(3 * cn, 3 * cn + 1)
+        self._pos_yx = self._position(3 * cn + 1, 3 * cn)
+
+    def _position(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """Positions in the step matrix's data of entries ``(rows, cols)`` (all in its pattern)."""
+        starts = self._indptr[cols]
+        pos = np.array([s + np.searchsorted(self._indices[s:e], r) for s, e, r in
+                        zip(starts, self._indptr[cols + 1], rows)], dtype=np.int64)
+        if pos.size and not np.array_equal(self._indices[pos], rows):
+            raise AssertionError("friction tangent entries outside the step matrix's pattern")
+        return pos
 
     def _matrix(self, data: np.ndarray) -> sp.csc_matrix:
         nd = 3 * self.n
@@ -314,6 +333,30 @@ class FullModel(ModelBase):
             rhs0[self._fixed_dof] = 0.0
         return data0, rhs0, cs
 
+    def _solve_linear_friction(self, data0: np.ndarray, rhs0: np.ndarray, active: np.ndarray, hess: np.ndarray,
+                               f0: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """The step with the touching nodes' friction resistance linearised as ``f0 + H u`` in their
+        end-of-step slips ``u`` (:func:`~coopt_soft_fem.fem.contact.newton_friction`).
+
+        Returns:
+            ``(u (k, 2), dv (3 n,))``.
+        """
+        act = self.contact_nodes[active]
+        ix, iy = 3 * act, 3 * act + 1
+        v0 = self.v[act, :2]
+        data, rhs = data0.copy(), rhs0.copy()
+        data[self._pos_diag[ix]] += h * hess[:, 0, 0]
+        data[self._pos_diag[iy]] += h * hess[:, 1, 1]
+        data[self._pos_xy[active]] += h * hess[:, 0, 1]
+        data[self._pos_yx[active]] += h * hess[:, 1, 0]
+        g = f0 + np.einsum("kij,kj->ki", hess, v0)
+        rhs[ix] -= h * g[:, 0]
+        rhs[iy] -= h * g[:, 1]
+        if self.fixed_nodes.size:
+            rhs[self._fixed_dof] = 0.0
+        dv = factorize(self._matrix(data)).solve(rhs)
+        return v0 + dv.reshape(-1, 3)[act, :2], dv
+
     def _trial(self, p: np.ndarray, h: float) -> tuple[bool, str]:
         """A linearised backward-Euler step of length ``h``, committed only if it is plausible."""
         prm = self.scene.params
@@ -343,8 +386,12 @@ class FullModel(ModelBase):
 
             free = np.linalg.norm(v[act, :2] + dv[act, :2], axis=1)
             coef = friction_schedule(solve_with, free, fn, h, ctp)
-            solve_with(coef)
-            dv = self._dv
+            if ctp.solver == "newton":
+                dv = newton_friction(lambda hess, f0: self._solve_linear_friction(data0, rhs0, cs.active, hess, f0, h),
+                                     coef, fn, ctp)[0].reshape(-1, 3)
+            else:
+                solve_with(coef)
+                dv = self._dv
         v_new = v + dv
         x_new = x + h * v_new
         if not (np.all(np.isfinite(x_new)) and np.all(np.isfinite(v_new))):

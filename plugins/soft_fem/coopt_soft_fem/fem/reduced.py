@@ -33,7 +33,7 @@ import scipy.linalg as sla
 from scipy.linalg.lapack import dposv
 
 from coopt_core.errors import ConfigError, did_you_mean
-from coopt_soft_fem.fem.contact import friction_schedule
+from coopt_soft_fem.fem.contact import friction_schedule, newton_friction
 from coopt_soft_fem.fem.elements import element_data
 from coopt_soft_fem.fem.model import ModelBase
 from coopt_soft_fem.fem.pressure import pressure_forces, pressure_jacobian_blocks
@@ -908,4 +908,30 @@ class ReducedModel(ModelBase):
             return self._solve(blk, rr)
 
         coef = friction_schedule(lambda c: slip(solve(c)), slip(dq), fn.ravel(), h, ctp)
-        return solve(coef)
+        if ctp.solver != "newton":
+            return solve(coef)
+        rxy4 = rxy.reshape(*fn.shape, 2, -1)
+        used = (fn > 0).astype(float)  # padding rows stay out of the BLAS products
+
+        def solve_linear(hess: np.ndarray, f0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            # h P^T H P = sum over each node's two eigen-directions e of h lam (e^T P)^T (e^T P): the
+            # viscous kernel's terms of rows scaled by sqrt(h lam), at coefficient 1
+            lam, vec = np.linalg.eigh(hess)
+            rows = np.einsum("pkij,pkim->pkjm", vec.reshape(*fn.shape, 2, 2), rxy4)
+            rows *= np.sqrt(h * np.maximum(lam, 0.0)).reshape(*fn.shape, 2, 1)
+            ct, ctq = terms(np.ascontiguousarray(rows.reshape(rxy.shape)), used, qd)
+            ctq = ctq + h * np.einsum("pkim,pki->pm", rxy4, f0.reshape(*fn.shape, 2))
+            blk, rr = list(blocks), list(rhs)
+            for gi, (srows, m) in self.contact.spans.items():
+                blk[gi] = blk[gi] + ct[srows, :m, :m]
+                rr[gi] = rr[gi] - ctq[srows, :m]
+            dq = self._solve(blk, rr)
+            u = v0 + np.matmul(rxy, self.contact.stack(dq)[:, :, None]).reshape(v0.shape)
+            return u.reshape(-1, 2), np.concatenate([d.ravel() for d in dq])
+
+        flat = newton_friction(solve_linear, coef, fn.ravel(), ctp)[0]
+        out, start = [], 0
+        for d in dq:
+            out.append(flat[start : start + d.size].reshape(d.shape))
+            start += d.size
+        return out

@@ -11,6 +11,9 @@ dt: 0.01
 rayleigh_mass: 0.1
 rayleigh_stiffness: 0.1
 friction: 1.2
+# How each step meets the friction law: schedule (one probing solve, the law met approximately) or newton
+# (solved to 1e-6 of the Coulomb force: a reduced step 10-30x closer to the full one; ~1.5x its cost).
+friction_solver: schedule
 p_max: 90.0
 rate: 150.0
 control_period: 1.0

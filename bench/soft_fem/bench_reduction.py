@@ -28,6 +28,7 @@ from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
+import friction_solver  # noqa: E402
 import numpy as np  # noqa: E402
 from coopt_soft_fem.env import PressureMap  # noqa: E402
 from coopt_soft_fem.fem.mesh import DEFAULT_LEG, LegGeometry  # noqa: E402
@@ -37,6 +38,8 @@ from coopt_soft_fem.fem.scene import Scene, SimParams  # noqa: E402
 from coopt_soft_fem.reduction.build import cache_dir, load_reductions  # noqa: E402
 from coopt_soft_fem.reduction.presets import ReductionPreset, get_preset  # noqa: E402
 from coopt_soft_fem.reduction.snapshots import TEST_ANIMATION_DESIGNS, animate, gray_code  # noqa: E402
+
+friction_solver.apply()  # COOPT_BENCH_FRICTION_SOLVER, for every model any benchmark builds
 
 OUT = Path(__file__).resolve().parent / "results"
 PMAP = PressureMap()
@@ -147,8 +150,10 @@ def error_split(xf: np.ndarray, xr: np.ndarray) -> dict:
 
 def run_full(seconds: float, tie: str = "nodes", geom: LegGeometry = DEFAULT_LEG) -> dict:
     """The four animations at full order (cached; ``tie`` as in ``crawler_scene``; ``geom`` the leg,
-    whose ``refine`` other than 1 tags the cache file ``_r<refine>``)."""
+    whose ``refine`` other than 1 tags the cache file ``_r<refine>``, and a friction solver other than
+    the default its name)."""
     tag = ("" if tie == "nodes" else "_" + tie) + ("" if geom.refine == 1 else f"_r{geom.refine}")
+    tag += friction_solver.tag()
     path = cache_dir() / f"bench_full_{seconds:g}s{tag}.npz"
     if path.exists():
         with np.load(path) as z:

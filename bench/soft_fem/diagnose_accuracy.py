@@ -92,6 +92,7 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_reduction as br  # noqa: E402
+import friction_solver  # noqa: E402
 from coopt_soft_fem.fem.mesh import LegGeometry  # noqa: E402
 from coopt_soft_fem.fem.reduced import ReducedModel  # noqa: E402
 from coopt_soft_fem.fem.robot import TIE_MODES, crawler_meshes, crawler_scene  # noqa: E402
@@ -458,7 +459,10 @@ def consistency(leg: PartReduction, dsk: PartReduction, name: str = "two_legs_90
     linear system projected onto the world-frame bases (``Phi^T A Phi dq = Phi^T b``): a consistent reduced
     model leaves only round-off (the check that found the floor damping counted twice). With friction,
     each model sets its friction coefficients from its own probing solve, so the difference is how much the
-    friction schedule depends on the basis. Relative figures are of the step's velocity change."""
+    friction schedule depends on the basis. With ``COOPT_BENCH_FRICTION_SOLVER=newton`` both models solve
+    the friction law itself (:func:`~coopt_soft_fem.fem.contact.newton_friction`), and the Galerkin columns
+    are left out where friction acts (the full step is then no single linear system). Relative figures are
+    of the step's velocity change."""
     import scipy.sparse as sp
     from coopt_soft_fem.fem import model as model_module
     from coopt_soft_fem.fem.contact import ContactParams
@@ -533,9 +537,10 @@ def consistency(leg: PartReduction, dsk: PartReduction, name: str = "two_legs_90
 
         row = {"dv_norm": scale,
                "reduced_vs_full": rel(phi_world @ dq_red - dv_full),
-               "projection_of_full": rel(phi_world @ (phi_world.T @ dv_full) - dv_full),
-               "galerkin_vs_full": rel(phi_world @ dq_galerkin - dv_full),
-               "reduced_vs_galerkin": rel(phi_world @ (dq_red - dq_galerkin))}
+               "projection_of_full": rel(phi_world @ (phi_world.T @ dv_full) - dv_full)}
+        if params.contact.solver == "schedule" or friction == 0.0:
+            row |= {"galerkin_vs_full": rel(phi_world @ dq_galerkin - dv_full),
+                    "reduced_vs_galerkin": rel(phi_world @ (dq_red - dq_galerkin))}
         out["steps"][str(k)] = row
         print(f"mu {friction:g}, step {k}: " + ", ".join(f"{key} {val:.2e}" for key, val in row.items()), flush=True)
     model_module.friction_schedule = schedule
@@ -791,7 +796,7 @@ def main() -> None:
                 "all elements at weight 1 (6 s)")
     if args.stage == "consistency":
         report = json.loads(path.read_text()) if path.exists() else {}
-        report["consistency"] = {
+        report["consistency" + friction_solver.tag()] = {
             "what": "one reduced step vs one full step from the same in-span state (two legs, shipped bases + POD "
                     "1e-6 of the run's own shapes, all elements); relative to the step's velocity change",
             "result": {f"mu_{mu:g}": consistency(leg, dsk, friction=mu) for mu in (0.0, 1.2)}}

@@ -69,6 +69,7 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_reduction as br  # noqa: E402
+import friction_solver  # noqa: E402
 from coopt_soft_fem.fem.mesh import LegGeometry, pneunet_leg  # noqa: E402
 from coopt_soft_fem.fem.model import FullModel  # noqa: E402
 from coopt_soft_fem.fem.reduced import ReducedModel  # noqa: E402
@@ -112,7 +113,7 @@ def _record(key: str, value, merge: bool = False) -> None:
 
 
 def _full_path(name: str, seconds: float, p_top: float, perturb: str | None = None) -> Path:
-    suffix = f"_{perturb}" if perturb else ""
+    suffix = (f"_{perturb}" if perturb else "") + friction_solver.tag()
     return cache_dir() / f"refined_full_{seconds:g}s{snapshot_tag(REFINED, p_top)}_{name}{suffix}.npz"
 
 
@@ -236,7 +237,7 @@ def _reductions(p_top: float, mode_tol: float, hyper_tol: float, preset: Recipe)
 
 def _label(p_top: float, mode_tol: float, hyper_tol: float, preset: Recipe) -> str:
     name = preset if isinstance(preset, str) else preset.name if preset else None
-    return f"p{p_top:g}_" + (name if name else f"{mode_tol:g}_{hyper_tol:g}")
+    return f"p{p_top:g}_" + (name if name else f"{mode_tol:g}_{hyper_tol:g}") + friction_solver.tag()
 
 
 def accuracy(p_top: float, seconds: float, mode_tol: float, hyper_tol: float, preset: Recipe) -> None:

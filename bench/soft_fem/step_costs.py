@@ -103,8 +103,9 @@ def main() -> None:
         rxy, fn, v0 = con[2]
         coef = h * ctp.friction * fn / np.sqrt(np.einsum("pki,pki->pk", v0, v0) + ctp.slip_velocity ** 2)
         qd = np.ascontiguousarray(model.contact.qq[:, :, 1])
-        pieces["friction terms, BLAS"] = lambda: R._friction_terms_blas(rxy, coef, qd)
-        pieces["friction terms, loops"] = lambda: R._friction_terms(rxy, coef, qd)
+        visc, zero = np.stack([coef, np.zeros_like(coef), coef], axis=2), np.zeros(rxy.shape[:2])
+        pieces["friction terms, BLAS"] = lambda: R._friction_terms_blas(rxy, visc, zero, qd)
+        pieces["friction terms, loops"] = lambda: R._friction_terms(rxy, visc, zero, qd)
     rows_mb = (precomputed.P.nbytes, by_edges.E.nbytes + by_edges.S_edges.nbytes)
     print(f"{args.animation}: {G} legs, {m} modes, {ns} sampled elements, rows {grp.dtype.__name__}, kept rows "
           f"{rows_mb[0] / 1e6:.1f} MB precomputed / {rows_mb[1] / 1e6:.1f} MB from edges (this model: {used}), "

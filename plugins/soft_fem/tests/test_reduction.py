@@ -426,8 +426,9 @@ def test_missing_reduction_names_the_command_that_builds_it(tmp_path, monkeypatc
 
 
 def test_friction_terms_match_their_definition():
-    """The compiled friction terms and their BLAS twin give ``C = sum_n c_n (x_n x_n^T + y_n y_n^T)``
-    and ``C qd``, padding rows (``c = 0``) contributing nothing, also for a part with no touching node."""
+    """The compiled friction terms and their BLAS twin give ``C = sum_n [x_n; y_n]^T H_n [x_n; y_n]`` and
+    ``C qd + sum_n [x_n; y_n]^T g_n``, for viscous tangents (``H = c I``) and anisotropic ones (Newton's),
+    padding rows (``H = 0``) contributing nothing, also for a part with no touching node."""
     from coopt_soft_fem.fem.reduced import _friction_terms, _friction_terms_blas
 
     rng = np.random.default_rng(3)
@@ -436,15 +437,24 @@ def test_friction_terms_match_their_definition():
     c = rng.uniform(0.1, 2.0, size=(P, k))
     c[1, 3:] = 0.0  # padding
     c[2] = 0.0  # a part that does not touch
-    want = np.zeros((P, m, m))
-    for p in range(P):
-        for n in range(k):
-            x, y = rxy[p, 2 * n], rxy[p, 2 * n + 1]
-            want[p] += c[p, n] * (np.outer(x, x) + np.outer(y, y))
-    for terms in (_friction_terms, _friction_terms_blas):
-        ct, ctq = terms(rxy, c, qd)
-        assert np.abs(ct - want).max() < 1e-12 * np.abs(want).max()
-        assert np.abs(ctq - np.einsum("pab,pb->pa", want, qd)).max() < 1e-12 * np.abs(want).max()
+    a = rng.normal(size=(P, k, 2, 2))
+    aniso = np.einsum("pkij,pklj->pkil", a, a) * (c > 0)[:, :, None, None]  # symmetric PSD, 0 on padding
+    cases = [(np.stack([c, 0 * c, c], axis=2), np.zeros((P, 2 * k))),
+             (np.stack([aniso[..., 0, 0], aniso[..., 0, 1], aniso[..., 1, 1]], axis=2),
+              rng.normal(size=(P, 2 * k)) * np.repeat(c > 0, 2, axis=1))]
+    for hess, g in cases:
+        want, want_q = np.zeros((P, m, m)), np.zeros((P, m))
+        for p in range(P):
+            for n in range(k):
+                rows = rxy[p, 2 * n : 2 * n + 2]
+                hn = np.array([[hess[p, n, 0], hess[p, n, 1]], [hess[p, n, 1], hess[p, n, 2]]])
+                want[p] += rows.T @ hn @ rows
+                want_q[p] += rows.T @ g[p, 2 * n : 2 * n + 2]
+            want_q[p] += want[p] @ qd[p]
+        for terms in (_friction_terms, _friction_terms_blas):
+            ct, ctq = terms(rxy, hess, g, qd)
+            assert np.abs(ct - want).max() < 1e-12 * np.abs(want).max()
+            assert np.abs(ctq - want_q).max() < 1e-12 * np.abs(want_q).max()
 
 
 def test_floor_contact_blas_matches_the_compiled_version():

@@ -401,43 +401,69 @@ def _frames_from_edges(edges: np.ndarray, frames: np.ndarray) -> None:
 
 
 @numba.njit(cache=True, error_model="numpy", fastmath=_FAST)
-def _friction_terms(rxy: np.ndarray, c: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Viscous friction tangent ``C = sum_n c_n (x_n x_n^T + y_n y_n^T) (P, m, m)`` and ``C qd (P, m)``.
+def _friction_terms(rxy: np.ndarray, hess: np.ndarray, g: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Friction tangent ``C = sum_n [x_n; y_n]^T H_n [x_n; y_n] (P, m, m)`` and ``C qd + sum_n [x_n; y_n]^T g_n
+    (P, m)``, compiled.
 
-    ``rxy (P, 2k, m)`` holds the x and y rows of each part's touching nodes, ``c (P, k)`` their
-    coefficients (times the step), ``qd (P, m)`` the stacked velocities; compiled.
+    ``rxy (P, 2k, m)`` holds the x and y rows of each part's touching nodes, ``hess (P, k, 3)`` their
+    symmetric 2 x 2 tangents ``(H_xx, H_xy, H_yy)`` (times the step; a viscous coefficient ``c`` is
+    ``(c, 0, c)``), ``g (P, 2k)`` forces on their x and y rows (times the step), ``qd (P, m)`` the stacked
+    velocities. Cross terms are skipped where ``H_xy = 0``.
     """
     P, k2, m = rxy.shape
     ct, ctq = np.zeros((P, m, m)), np.zeros((P, m))
     for p in range(P):
         for r in range(k2):
-            cn = c[p, r // 2]
-            if cn == 0.0:
-                continue
-            for a in range(m):  # C is symmetric: rows in the inner loop keep the writes contiguous
-                w = cn * rxy[p, r, a]
-                for b in range(m):
-                    ct[p, a, b] += w * rxy[p, r, b]
+            n = r // 2
+            cn = hess[p, n, 0] if r % 2 == 0 else hess[p, n, 2]
+            if cn != 0.0:
+                for a in range(m):  # C is symmetric: rows in the inner loop keep the writes contiguous
+                    w = cn * rxy[p, r, a]
+                    for b in range(m):
+                        ct[p, a, b] += w * rxy[p, r, b]
+            cxy = hess[p, n, 1]
+            if r % 2 == 0 and cxy != 0.0:
+                for a in range(m):
+                    wx, wy = cxy * rxy[p, r, a], cxy * rxy[p, r + 1, a]
+                    for b in range(m):
+                        ct[p, a, b] += wx * rxy[p, r + 1, b] + wy * rxy[p, r, b]
         for a in range(m):
             t = 0.0
             for b in range(m):
                 t += ct[p, a, b] * qd[p, b]
+            for r in range(k2):
+                t += rxy[p, r, a] * g[p, r]
             ctq[p, a] = t
     return ct, ctq
 
 
-def _friction_terms_blas(rxy: np.ndarray, c: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_friction_terms` as BLAS products of each part's rows scaled by ``sqrt(c)`` (same
-    arguments and results; the coefficients are never negative)."""
-    # a part's padding rows (its last c = 0) are left out: parts touch at very different node counts
-    used = [int(np.flatnonzero(cp)[-1]) + 1 if cp.any() else 0 for cp in c]
+def _friction_terms_blas(rxy: np.ndarray, hess: np.ndarray, g: np.ndarray,
+                         qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_friction_terms` as BLAS products (same arguments and results): of each part's rows scaled by
+    ``sqrt(c)`` where every tangent is viscous (``H_xy = 0``, ``H_xx = H_yy = c >= 0``), else ``R^T (H R)``."""
+    # a part's padding rows (zero tangent) are left out: parts touch at very different node counts
+    nonzero = np.any(hess != 0.0, axis=2)
+    used = [int(np.flatnonzero(cp)[-1]) + 1 if cp.any() else 0 for cp in nonzero]
+    viscous = not np.any(hess[:, :, 1]) and np.array_equal(hess[:, :, 0], hess[:, :, 2])
     P, k2, m = rxy.shape
     ct = np.zeros((P, m, m))
     for p, k in enumerate(used):
-        if k:
-            w = rxy[p, : 2 * k] * np.sqrt(np.repeat(c[p, :k], 2))[:, None]
+        if not k:
+            continue
+        rows = rxy[p, : 2 * k]
+        if viscous:
+            w = rows * np.sqrt(np.repeat(hess[p, :k, 0], 2))[:, None]
             ct[p] = w.T @ w
-    return ct, np.matmul(ct, qd[:, :, None])[:, :, 0]
+        else:
+            x, y = rows[0::2], rows[1::2]
+            hr = np.empty_like(rows)
+            hr[0::2] = hess[p, :k, 0, None] * x + hess[p, :k, 1, None] * y
+            hr[1::2] = hess[p, :k, 1, None] * x + hess[p, :k, 2, None] * y
+            ct[p] = rows.T @ hr
+    ctq = np.matmul(ct, qd[:, :, None])[:, :, 0]
+    if np.any(g):
+        ctq += np.matmul(g[:, None, :], rxy)[:, 0, :]
+    return ct, ctq
 
 
 class _EdgeFrames:
@@ -899,8 +925,11 @@ class ReducedModel(ModelBase):
             u = v0 + np.matmul(rxy, self.contact.stack(dq)[:, :, None]).reshape(v0.shape)
             return np.sqrt(np.einsum("pki,pki->pk", u, u)).ravel()
 
+        zero = np.zeros(rxy.shape[:2])
+
         def solve(coef: np.ndarray) -> list[np.ndarray]:
-            ct, ctq = terms(rxy, (h * coef).reshape(fn.shape), qd)
+            c = (h * coef).reshape(fn.shape)
+            ct, ctq = terms(rxy, np.stack([c, np.zeros_like(c), c], axis=2), zero, qd)
             blk, rr = list(blocks), list(rhs)
             for gi, (rows, m) in self.contact.spans.items():
                 blk[gi] = blk[gi] + ct[rows, :m, :m]
@@ -910,17 +939,10 @@ class ReducedModel(ModelBase):
         coef = friction_schedule(lambda c: slip(solve(c)), slip(dq), fn.ravel(), h, ctp)
         if ctp.solver != "newton":
             return solve(coef)
-        rxy4 = rxy.reshape(*fn.shape, 2, -1)
-        used = (fn > 0).astype(float)  # padding rows stay out of the BLAS products
 
         def solve_linear(hess: np.ndarray, f0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            # h P^T H P = sum over each node's two eigen-directions e of h lam (e^T P)^T (e^T P): the
-            # viscous kernel's terms of rows scaled by sqrt(h lam), at coefficient 1
-            lam, vec = np.linalg.eigh(hess)
-            rows = np.einsum("pkij,pkim->pkjm", vec.reshape(*fn.shape, 2, 2), rxy4)
-            rows *= np.sqrt(h * np.maximum(lam, 0.0)).reshape(*fn.shape, 2, 1)
-            ct, ctq = terms(np.ascontiguousarray(rows.reshape(rxy.shape)), used, qd)
-            ctq = ctq + h * np.einsum("pkim,pki->pm", rxy4, f0.reshape(*fn.shape, 2))
+            hs = h * np.stack([hess[:, 0, 0], hess[:, 0, 1], hess[:, 1, 1]], axis=1).reshape(*fn.shape, 3)
+            ct, ctq = terms(rxy, hs, (h * f0).reshape(rxy.shape[:2]), qd)
             blk, rr = list(blocks), list(rhs)
             for gi, (srows, m) in self.contact.spans.items():
                 blk[gi] = blk[gi] + ct[srows, :m, :m]

@@ -294,14 +294,18 @@ def test_shipped_accurate_preset_loads():
     assert len(dsk.elements) == crawler_meshes(M.LegGeometry())[1].num_tets
 
 
-def test_shipped_refined_reduction_loads_and_steps():
-    """The thesis-size mesh's reduction (docs/soft_fem_results.md, sessions 12-13: 162 leg modes, 613
-    elements; 55 disk modes) ships for the map scaled to 240 sim kPa and runs a two-leg robot."""
+@pytest.mark.parametrize("hyper_tol, sizes, solver", [(1e-3, (162, 613, 55, 221), "schedule"),
+                                                       (5e-4, (162, 869, 55, 233), "newton")])
+def test_shipped_refined_reduction_loads_and_steps(hyper_tol, sizes, solver):
+    """The thesis-size mesh's reductions ship for the map scaled to 240 sim kPa and run a two-leg robot:
+    ECSW 1e-3 (docs/soft_fem_results.md, sessions 12-13: 162 leg modes, 613 elements; 55 disk modes) and
+    ECSW 5e-4 (session 19: 869 elements, within 2% over 20 s with ``friction_solver=newton``)."""
     geom = M.LegGeometry(refine=2)
-    leg, dsk = B.load_reductions(geom, 1e-4, 1e-3, 240.0)
-    assert (leg.num_modes, len(leg.elements), dsk.num_modes, len(dsk.elements)) == (162, 613, 55, 221)
+    leg, dsk = B.load_reductions(geom, 1e-4, hyper_tol, 240.0)
+    assert (leg.num_modes, len(leg.elements), dsk.num_modes, len(dsk.elements)) == sizes
     res = animate((1, 0, 2, 0, 0, 0, 0, 0), 3, lambda t: np.array([240.0, 0.0, 0.0]), 0.2, geom,
-                  rate=411.0, every=5, model_cls=ReducedModel, leg_reduction=leg, disk_reduction=dsk)
+                  SimParams(contact=ContactParams(solver=solver)), rate=411.0, every=5, model_cls=ReducedModel,
+                  leg_reduction=leg, disk_reduction=dsk)
     assert not res["unstable"] and np.isfinite(res["positions"]).all()
     bend = np.abs(res["positions"][-1] - res["positions"][0]).max()
     assert 1.0 < bend < 100.0, bend  # the inflated leg bends by millimetres, not by nothing or by metres

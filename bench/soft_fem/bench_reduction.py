@@ -210,7 +210,7 @@ def episode_env(tangent_every: int = 1):
     from coopt_soft_fem.space import SoftCrawlerSpace
     from coopt_soft_fem.task import CrawlTask
 
-    sim = SoftFemSimulator(tangent_every=tangent_every)
+    sim = SoftFemSimulator(tangent_every=tangent_every, friction_solver=friction_solver.solver())
     space, task = SoftCrawlerSpace(), CrawlTask()
     space.name, task.name = "soft_crawler", "crawl"
     return sim.make_env(space, (1, 2, 3, 0, 1, 2, 3, 0), task)

@@ -806,8 +806,8 @@ def main() -> None:
             full = br.run_full(seconds)
             for name, preset in (("default", None), ("accurate", get_preset("accurate"))):
                 reds = B.load_reductions(LegGeometry(), preset=preset)
-                put(f"{stage}/{name}", evaluate(*reds, full, seconds=seconds),
-                    f"sim.preset={name} on the test animations ({seconds:g} s)")
+                put(f"{stage}/{name}{friction_solver.tag()}", evaluate(*reds, full, seconds=seconds),
+                    f"sim.preset={name} on the test animations ({seconds:g} s), friction {friction_solver.solver()}")
     if args.stage == "plot":
         plot_tradeoff(json.loads(path.read_text()), br.OUT / "accuracy_vs_speed.png")
     for stage, seconds in (("gaits", 6.0), ("gaits_20s", 20.0)):

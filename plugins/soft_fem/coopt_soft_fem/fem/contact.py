@@ -215,8 +215,8 @@ def newton_friction(solve, coef: np.ndarray, fn: np.ndarray, params: ContactPara
     ``f0 = 0``) and return ``(u (k, 2), x)``: the end-of-step slips and the step's solution as a flat
     array (both linear in the right-hand side). Starting from the viscous step with coefficients
     ``coef``, Newton's method on the coupled system ``A dv = b - h P^T F(u)`` takes the linearisation
-    at the latest slips; a backtracking line search on the squared residual keeps every iterate
-    better than the last. The residual of a point between two solutions needs no solve: both solve
+    at the latest slips; a backtracking line search on the residual's L1 norm (a Newton direction
+    descends it) keeps every iterate better than the last. The residual of a point between two solutions needs no solve: both solve
     their own linear systems exactly, so their combination leaves ``h P^T`` (the true force minus the
     combined linear ones).
 
@@ -230,8 +230,7 @@ def newton_friction(solve, coef: np.ndarray, fn: np.ndarray, params: ContactPara
     u, x = solve(hess, f0)
     lin = np.einsum("kij,kj->ki", hess, u)  # the linear force this solution balances
     force, hess = regularised_friction(u, fn, params)
-    res = force - lin
-    merit = float(np.abs(res).sum()) / scale
+    merit = float(np.abs(force - lin).sum()) / scale
     it = 0
     while merit > params.tolerance and it < params.max_newton:
         it += 1

@@ -216,9 +216,9 @@ def newton_friction(solve, coef: np.ndarray, fn: np.ndarray, params: ContactPara
     array (both linear in the right-hand side). Starting from the viscous step with coefficients
     ``coef``, Newton's method on the coupled system ``A dv = b - h P^T F(u)`` takes the linearisation
     at the latest slips; a backtracking line search on the residual's L1 norm (a Newton direction
-    descends it) keeps every iterate better than the last. The residual of a point between two solutions needs no solve: both solve
-    their own linear systems exactly, so their combination leaves ``h P^T`` (the true force minus the
-    combined linear ones).
+    descends it) keeps every iterate better than the last. The residual of a point between two
+    solutions needs no solve: both solve their own linear systems exactly, so their combination leaves
+    ``h P^T`` (the true force minus the combined linear ones).
 
     Returns:
         ``(x, iterations, residual)``: the solution, Newton iterations used, and the residual left as a

@@ -1,10 +1,11 @@
 """The friction solver of a benchmark process, chosen by ``COOPT_BENCH_FRICTION_SOLVER``.
 
-``COOPT_BENCH_FRICTION_SOLVER=newton python bench/soft_fem/refined_mesh.py ...`` runs every model the
-benchmark builds (full and reduced order) with ``ContactParams(solver="newton")``
-(:func:`coopt_soft_fem.fem.contact.newton_friction`) instead of the default one-shot schedule. Its
-full-order reference runs are cached under names ending in :func:`tag` and its results recorded under
-keys ending in it, so that they never mix with the default solver's.
+Unset, a benchmark uses the library's default (``newton``,
+:func:`coopt_soft_fem.fem.contact.newton_friction`); ``COOPT_BENCH_FRICTION_SOLVER=schedule python
+bench/soft_fem/refined_mesh.py ...`` runs every model it builds (full and reduced order) with the one-shot
+schedule instead, the default before session 20. Newton's full-order reference runs are cached under
+names ending in :func:`tag` (``_newton``) and its results recorded under keys ending in it; the
+schedule's keep the plain names of the results measured with it, so that the two never mix.
 """
 
 from __future__ import annotations
@@ -17,15 +18,16 @@ ENV = "COOPT_BENCH_FRICTION_SOLVER"
 
 
 def solver() -> str:
-    """The solver named by :data:`ENV` (default ``schedule``)."""
-    name = os.environ.get(ENV, "schedule")
+    """The solver named by :data:`ENV` (default: ``ContactParams``'s own)."""
+    name = os.environ.get(ENV, ContactParams.solver)
     if name not in FRICTION_SOLVERS:
         raise SystemExit(f"{ENV}={name!r} is not a friction solver; valid options: {', '.join(FRICTION_SOLVERS)}.")
     return name
 
 
 def tag() -> str:
-    """Suffix of cache files and result keys: empty for the default solver, else ``_<solver>``."""
+    """Suffix of cache files and result keys: empty for the schedule (the results recorded before
+    Newton existed), else ``_<solver>``."""
     return "" if solver() == "schedule" else f"_{solver()}"
 
 

@@ -77,6 +77,7 @@ from coopt_soft_fem.fem.robot import crawler_meshes, crawler_scene  # noqa: E402
 from coopt_soft_fem.fem.scene import Part, Scene, SimParams  # noqa: E402
 from coopt_soft_fem.reduction.build import (  # noqa: E402
     SNAPSHOT_DESIGNS,
+    SNAPSHOT_PARAMS,
     build_preset,
     cache_dir,
     snapshot_rates,
@@ -188,7 +189,7 @@ def snapshots(p_top: float, only: int | None, gaits: int = 0) -> None:
         if (only is not None and i != only) or parts[i].exists():
             continue
         c0 = time.process_time()
-        out = animate(design, n, targets, duration, REFINED, SimParams(), rate=rate, every=2)
+        out = animate(design, n, targets, duration, REFINED, SNAPSHOT_PARAMS, rate=rate, every=2)
         parts[i].parent.mkdir(parents=True, exist_ok=True)
         np.savez_compressed(parts[i], leg=out["leg"], disk=out["disk"])
         print(f"snapshots of {design}: {len(out['disk'])} states, {time.process_time() - c0:.0f} s CPU"

@@ -36,10 +36,10 @@ class SoftFemSimulator(EpisodicSimulator):
         rayleigh_mass: Rayleigh mass coefficient.
         rayleigh_stiffness: Rayleigh stiffness coefficient.
         friction: Coulomb coefficient with the floor.
-        friction_solver: How each implicit step meets the regularised friction law: ``schedule`` (one
-            probing solve, three linear solves a step, the law met only approximately) or ``newton``
-            (refined by Newton's method until it holds to 1e-6 of the Coulomb force; see
-            :class:`~coopt_soft_fem.fem.contact.ContactParams`).
+        friction_solver: How each implicit step meets the regularised friction law: ``newton``
+            (default; solved by Newton's method to 1e-6 of the Coulomb force) or ``schedule`` (one
+            probing solve, three linear solves a step, the law met only approximately; ~2x faster);
+            see :class:`~coopt_soft_fem.fem.contact.ContactParams`.
         p_max: Largest regulator pressure (real kPa).
         rate: Regulator slew rate (real kPa/s).
         control_period: Seconds per action.
@@ -57,7 +57,7 @@ class SoftFemSimulator(EpisodicSimulator):
 
     def __init__(self, mode: str = "reduced", mode_tol: float = 0.0032, hyper_tol: float = 0.001,
                  preset: str | None = None, dt: float = 0.01, rayleigh_mass: float = 0.1,
-                 rayleigh_stiffness: float = 0.1, friction: float = 1.2, friction_solver: str = "schedule",
+                 rayleigh_stiffness: float = 0.1, friction: float = 1.2, friction_solver: str = "newton",
                  p_max: float = 90.0, rate: float = 150.0,
                  control_period: float = 1.0,
                  pressure_map: dict | None = None, tangent_every: int = 1, row_precision: str = "auto",

@@ -2,7 +2,8 @@
 
 Normal: ``f_n = k * max(0, -gap)`` plus damping ``-c_n v_z`` while in contact. Friction follows the
 smooth law ``f_t = -mu f_n v_t / sqrt(|v_t|^2 + eps^2)``, treated implicitly at the end-of-step
-velocity, with the coupled system's own response: see :func:`friction_schedule`. A node whose
+velocity, with the coupled system's own response: :func:`newton_friction` solves the coupled law
+(default), :func:`friction_schedule` approximates it with three solves. A node whose
 end-of-step slip is << eps sticks; a sliding node feels ``mu f_n``.
 """
 
@@ -30,10 +31,11 @@ class ContactParams:
         floor_z: Height of the floor plane.
         iterations: Fixed-point refinements of the friction coefficients after the predictor
             (``solver="schedule"`` only).
-        solver: ``"schedule"`` (one probing solve, then the coefficients of
-            :func:`friction_schedule`: three linear solves a step, the regularised law met only
-            approximately) or ``"newton"`` (the schedule's step refined by Newton's method on the coupled
-            law until it holds to ``tolerance``: :func:`newton_friction`).
+        solver: ``"newton"`` (default: the schedule's step refined by Newton's method on the coupled
+            law until it holds to ``tolerance``, :func:`newton_friction`; ~8 linear solves a step) or
+            ``"schedule"`` (one probing solve, then the coefficients of :func:`friction_schedule`: three
+            linear solves a step, the regularised law met only approximately — it leaves 20-130% of
+            the Coulomb force unmet on a loaded leg — kept for speed and for earlier results).
         tolerance: ``solver="newton"``: largest friction-force residual left, as a fraction of the
             total Coulomb force ``sum(mu f_n)`` of the touching nodes.
         max_newton: ``solver="newton"``: most Newton iterations a step.
@@ -45,7 +47,7 @@ class ContactParams:
     slip_velocity: float = 0.1
     floor_z: float = 0.0
     iterations: int = 0
-    solver: str = "schedule"
+    solver: str = "newton"
     tolerance: float = 1e-6
     max_newton: int = 30
 

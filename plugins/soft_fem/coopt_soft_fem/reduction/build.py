@@ -18,6 +18,7 @@ import numpy as np
 
 from coopt_core.errors import ConfigError
 from coopt_soft_fem.env import PressureMap
+from coopt_soft_fem.fem.contact import ContactParams
 from coopt_soft_fem.fem.mesh import DEFAULT_LEG, LegGeometry, check_pressure_top
 from coopt_soft_fem.fem.robot import crawler_meshes
 from coopt_soft_fem.fem.scene import SimParams
@@ -28,6 +29,11 @@ from coopt_soft_fem.reduction.presets import ReductionPreset
 from coopt_soft_fem.reduction.snapshots import animate, hypercube_schedule, random_gait_runs
 
 RECIPE_VERSION = 1
+# The snapshot runs' physics: that of every shipped reduction (recipe 1), whose snapshots were taken with
+# the schedule friction solve, the default before Newton; pinned so a rebuild reproduces the shipped
+# files under their keys. The reductions are measured against Newton full-order runs
+# (docs/soft_fem_results.md), and a new recipe version would be the place to change it.
+SNAPSHOT_PARAMS = SimParams(contact=ContactParams(solver="schedule"))
 PACKAGED = Path(__file__).resolve().parent.parent / "data" / "reductions"
 
 # Snapshot designs (slot entries = independent regulator index + 1) and hypercube hold times.
@@ -88,7 +94,8 @@ def collect_snapshots(geom: LegGeometry, p_max: float, rate: float, params: SimP
         n = max(design)
         targets, duration = hypercube_schedule(n, hold, p_max, rate)
         t0 = time.time()
-        out = animate(design, n, targets, duration, geom, params, rate=rate, every=every, **scene_kw)
+        out = animate(design, n, targets, duration, geom, params or SNAPSHOT_PARAMS, rate=rate, every=every,
+                      **scene_kw)
         log(f"  snapshots of {design}: {len(out['disk'])} states, {duration:.1f} s simulated in "
             f"{time.time() - t0:.0f} s{' (UNSTABLE, truncated)' if out['unstable'] else ''}")
         legs.append(out["leg"])
@@ -107,7 +114,7 @@ def collect_gait_snapshots(geom: LegGeometry, p_on: float, count: int, rate: flo
     legs, disks = [], []
     for design, n, targets in random_gait_runs(count, p_on):
         t0 = time.process_time()
-        out = animate(design, n, targets, seconds, geom, params or SimParams(), rate=rate, every=every)
+        out = animate(design, n, targets, seconds, geom, params or SNAPSHOT_PARAMS, rate=rate, every=every)
         log(f"  gait snapshots of {design}: {len(out['disk'])} states, {time.process_time() - t0:.0f} s CPU"
             f"{' (UNSTABLE, truncated)' if out['unstable'] else ''}")
         legs.append(out["leg"])

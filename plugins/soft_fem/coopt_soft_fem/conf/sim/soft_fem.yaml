@@ -11,9 +11,10 @@ dt: 0.01
 rayleigh_mass: 0.1
 rayleigh_stiffness: 0.1
 friction: 1.2
-# How each step meets the friction law: schedule (one probing solve, the law met approximately) or newton
-# (solved to 1e-6 of the Coulomb force: a reduced step 10-30x closer to the full one; ~1.5x its cost).
-friction_solver: schedule
+# How each step meets the friction law: newton (solved to 1e-6 of the Coulomb force; a reduced step 10-30x
+# closer to the full one) or schedule (one probing solve, 20-130% of the Coulomb force left unmet on a loaded
+# leg; the results before session 20; 1.5-2.4x faster).
+friction_solver: newton
 p_max: 90.0
 rate: 150.0
 control_period: 1.0

@@ -57,7 +57,7 @@ class SoftFemSimulator(EpisodicSimulator):
 
     def __init__(self, mode: str = "reduced", mode_tol: float = 0.0032, hyper_tol: float = 0.001,
                  preset: str | None = None, dt: float = 0.01, rayleigh_mass: float = 0.1,
-                 rayleigh_stiffness: float = 0.1, friction: float = 1.2, friction_solver: str = "newton",
+                 rayleigh_stiffness: float = 0.1, friction: float = 1.2, friction_solver: str = ContactParams.solver,
                  p_max: float = 90.0, rate: float = 150.0,
                  control_period: float = 1.0,
                  pressure_map: dict | None = None, tangent_every: int = 1, row_precision: str = "auto",

@@ -53,7 +53,8 @@ Richer snapshots (session 9; the slow half ``gait_snapshots``, about 19 CPU-minu
   (``bench_reduction.PERTURBATIONS``): the error no reduced model can be expected to beat; or with
   every Young's modulus 1% / 0.1% higher (``young_1e-2`` / ``young_1e-3``,
   ``bench_reduction.MATERIAL_PERTURBATIONS``): what a calibration error of that size does
-  (13 CPU-minutes each);
+  (13 CPU-minutes each for 6 s; ``--seconds 20`` for the 20-s animations, against the cached 20-s
+  full-order runs, under keys ``sensitivity_20s/...``);
 - ``stiffness_scale``: the shipped reduction with every ECSW weight (hence every elastic force and
   tangent; masses and pressure loads unchanged) scaled by ``1 + s`` for each ``s`` in
   :data:`STIFFNESS_SCALES`: whether its error is a bias in stiffness that a compliance correction
@@ -729,6 +730,7 @@ def main() -> None:
     ap.add_argument("--stage", default="all")
     ap.add_argument("--out", default=str(br.OUT / "accuracy_diagnosis.json"), help="JSON report to add to")
     ap.add_argument("--only", default="", help="gaits: comma-separated GAIT_VARIANTS to run (default all)")
+    ap.add_argument("--seconds", type=float, default=6.0, help="sensitivity_<name>: length of the animations (s)")
     args = ap.parse_args()
     leg, dsk = B.load_reductions(LegGeometry(), 0.0032, 0.001)
     path = Path(args.out)
@@ -780,7 +782,9 @@ def main() -> None:
             put(f"distances_20s/{name}", value, "20-s test animations: node error and crawl distances")
     for name in PERTURBATIONS:
         if args.stage == f"sensitivity_{name}":
-            put(f"sensitivity/{name}", sensitivity(name), f"full order against full order with {name} (6 s); "
+            horizon = "" if args.seconds == 6.0 else f"_{args.seconds:g}s"
+            put(f"sensitivity{horizon}/{name}{friction_solver.tag()}", sensitivity(name, args.seconds),
+                f"full order against full order with {name} ({args.seconds:g} s), friction {friction_solver.solver()}; "
                 "distance_reduced_cm is the perturbed run's")
     if args.stage == "stiffness_scale":
         full = br.run_full(6.0)

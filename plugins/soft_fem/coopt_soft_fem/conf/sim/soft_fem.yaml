@@ -26,7 +26,7 @@ row_precision: auto
 # 250 sim kPa, so pair it with sim.pressure_map={real: [10, 90], sim: [20.61, 240]} and build its reduction
 # first: python -m coopt_soft_fem.build_reductions --refine 2 --p-max 240). Two refined reductions ship
 # (sim.mode_tol=0.0001): sim.hyper_tol=0.001 (613 elements a leg) and 0.0005 (869; with Newton friction
-# within 1.4% of full order over 20 s on the two-leg test animation, ~70x).
+# within 1.4% of full order over 20 s on all four test animations, 67-74x).
 leg: {}
 # Processes stepping a batch of designs (null: the free cores; one 20-s 6-leg episode costs ~3.5-6 s of CPU).
 workers: "${by_budget:{smoke: 1, default: null, paper: null}}"

@@ -288,7 +288,7 @@ def test_snapshot_recipe_scales_with_the_pressure_top():
 
 
 def test_shipped_accurate_preset_loads():
-    """The reduction of docs/soft_fem_results.md's session 9 (139 leg modes, 614 elements) ships."""
+    """The accurate preset's reduction (139 leg modes, 614 elements) ships with the package."""
     leg, dsk = B.load_reductions(M.LegGeometry(), preset=get_preset("accurate"))
     assert (leg.num_modes, len(leg.elements)) == (139, 614)
     assert len(dsk.elements) == crawler_meshes(M.LegGeometry())[1].num_tets
@@ -296,12 +296,17 @@ def test_shipped_accurate_preset_loads():
 
 @pytest.mark.parametrize("hyper_tol, sizes, solver", [(1e-3, (162, 613, 55, 221), "schedule"),
                                                        (5e-4, (162, 869, 55, 233), "newton")])
-def test_shipped_refined_reduction_loads_and_steps(hyper_tol, sizes, solver):
-    """The thesis-size mesh's reductions ship for the map scaled to 240 sim kPa and run a two-leg robot:
-    ECSW 1e-3 (docs/soft_fem_results.md, sessions 12-13: 162 leg modes, 613 elements; 55 disk modes) and
-    ECSW 5e-4 (session 19: 869 elements, within 2% over 20 s with ``friction_solver=newton``)."""
+def test_refined_reduction_loads_and_steps(hyper_tol, sizes, solver):
+    """The thesis-size mesh's reductions (built on demand into the cache, not shipped) for the map scaled
+    to 240 sim kPa run a two-leg robot: ECSW 1e-3 (162 leg modes, 613 elements; 55 disk modes) and ECSW
+    5e-4 (869 elements; docs/soft_fem_results.md). Skipped where the cache does not hold them."""
     geom = M.LegGeometry(refine=2)
-    leg, dsk = B.load_reductions(geom, 1e-4, hyper_tol, 240.0)
+    try:
+        leg, dsk = B.load_reductions(geom, 1e-4, hyper_tol, 240.0)
+    except ConfigError:
+        pytest.skip(f"the refined reduction is not in the cache {B.cache_dir()}; build it with 'python -m "
+                    f"coopt_soft_fem.build_reductions --mode-tol 0.0001 --hyper-tol {hyper_tol:g} --refine 2 "
+                    "--p-max 240' (about an hour of CPU)")
     assert (leg.num_modes, len(leg.elements), dsk.num_modes, len(dsk.elements)) == sizes
     res = animate((1, 0, 2, 0, 0, 0, 0, 0), 3, lambda t: np.array([240.0, 0.0, 0.0]), 0.2, geom,
                   SimParams(contact=ContactParams(solver=solver)), rate=411.0, every=5, model_cls=ReducedModel,

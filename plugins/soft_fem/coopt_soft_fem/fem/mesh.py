@@ -340,7 +340,8 @@ DEFAULT_LEG = LegGeometry()
 REFINED_LEG_TOP_KPA = 260.0
 """The highest simulated pressure measured to hold on the default leg at ``refine=2`` (clamped, ramped at
 the rate limit and held: 260 sim kPa settles with its smallest element at 0.40 of its rest volume, 280
-inverts an element of a partition after 1.4 s; docs/soft_fem_results.md, session 12)."""
+inverts an element of a partition after 1.4 s; docs/soft_fem_results.md, "Pressure limit of the
+refined leg")."""
 
 
 def check_pressure_top(geom: LegGeometry, p_top: float, setting: str) -> None:

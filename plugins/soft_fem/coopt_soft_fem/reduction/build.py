@@ -218,21 +218,25 @@ def load_reductions(geom: LegGeometry = DEFAULT_LEG, mode_tol: float = 0.0032, h
             red[0].check_mesh(leg)
             red[1].check_mesh(dsk)
             return red[0], red[1]
-    refine = ((f" --refine {geom.refine}" if geom.refine != 1 else "")
-              + (f" --p-max {p_max:g}" if p_max != DEFAULT_P_MAX else ""))
-    scale = "; a full-order step of a refine=2 mesh costs about 15x the default's" if geom.refine != 1 else ""
+    missing = " and ".join(str(cache_dir() / f"{key}_{n}.npz") for n in ("leg", "disk")
+                           if not (cache_dir() / f"{key}_{n}.npz").exists())
+    flags = ((f" --refine {geom.refine}" if geom.refine != 1 else "")
+             + (f" --p-max {p_max:g}" if p_max != DEFAULT_P_MAX else ""))
+    # measured: refine=2 snapshots 2,153-5,167 CPU-s (docs/soft_fem_results.md), each reduction 215-245 s
+    gaits = preset.gait_snapshots if preset is not None else 0
+    cost = ("about 35-90 CPU-minutes of full-order snapshots for a refine=2 mesh, once, cached and reused; then "
+            "about 4 CPU-minutes per reduction" if geom.refine != 1 and not gaits else
+            "full-order snapshots of hours for a refined mesh" if geom.refine != 1 else
+            f"about {10 + 3 * gaits} CPU-minutes of full-order snapshots, once")
     other = ("" if replace(geom, refine=1) == DEFAULT_LEG else " (the command builds the default leg, refined or "
              "not; for this geometry call coopt_soft_fem.reduction.build.build_reductions(geom, ...) from Python)")
-    if preset is not None:
-        raise ConfigError(
-            f"The '{preset.name}' reduction of this crawler (key {key}, leg geometry {geom}) is not cached in "
-            f"{cache_dir()} or shipped in {PACKAGED}. Build it once with 'python -m "
-            f"coopt_soft_fem.build_reductions --preset {preset.name}{refine}'{other} (full-order snapshots: about "
-            f"{10 + 3 * preset.gait_snapshots} CPU-minutes{scale}), or use sim.preset=null or sim.mode=full."
-        )
+    what = (f"the '{preset.name}' reduction" if preset is not None
+            else f"the reduction with mode_tol={mode_tol}, hyper_tol={hyper_tol}")
+    command = (f"python -m coopt_soft_fem.build_reductions --preset {preset.name}{flags}" if preset is not None
+               else f"python -m coopt_soft_fem.build_reductions --mode-tol {mode_tol} --hyper-tol {hyper_tol}{flags}")
+    fallback = "sim.preset=null or sim.mode=full" if preset is not None else "sim.mode=full"
     raise ConfigError(
-        f"No reduction of this crawler (key {key}: mode_tol={mode_tol}, hyper_tol={hyper_tol}, "
-        f"leg geometry {geom}) is cached in {cache_dir()} or shipped in {PACKAGED}. Build it once with "
-        f"'python -m coopt_soft_fem.build_reductions --mode-tol {mode_tol} --hyper-tol {hyper_tol}{refine}'"
-        f"{other} (minutes of full-order simulation{scale}), or use the simulator with mode=full."
+        f"Missing reduction file {missing}: {what} of this crawler (p_max {p_max:g}, leg geometry {geom}) is "
+        f"not in the cache {cache_dir()} nor shipped in {PACKAGED}, which holds reductions of the default leg mesh only. "
+        f"Build it once with '{command}'{other} ({cost}), or use {fallback}."
     )

@@ -2,7 +2,7 @@
 
 Run: OMP_NUM_THREADS=1 python bench/grammar/bench_speed.py [--repeats 3] [--workers 2]
 
-The physics limit (the rigid-body issue's definition) is ``mujoco.rollout`` stepping the very models
+The physics limit (defined as in ``bench/rigid/bench_mujoco_batch.py``) is ``mujoco.rollout`` stepping the very models
 the simulator builds (the task's terrain, the Flat height field by default, and the same sensors),
 open-loop for 400 physics steps per call, with nothing else in the loop. The designs differ in size,
 so ``rollout`` takes one model per call: one thread makes the 16 calls in turn, and for all cores a

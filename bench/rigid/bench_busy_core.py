@@ -1,9 +1,9 @@
-"""Training throughput with one core busy elsewhere (issue 3's thread-count check).
+"""Training throughput with one core busy elsewhere: does coopt's automatic thread count avoid the busy core?
 
 Trains the default PPO controller on 8 copies of the default Hopper (MuJoCo) for a fixed number of
 env steps and reports env steps/s from the run's own metrics, in three settings: idle machine with
 coopt's automatic thread count, one core kept busy by another process with the automatic count, and
-one core busy with torch/BLAS forced to 2 threads (what torch does by default on this machine).
+one core busy with torch/BLAS forced to 2 threads (torch's own default on a 2-core machine).
 
     OMP_NUM_THREADS=1 python bench/rigid/bench_busy_core.py --steps 32768
 """

@@ -5,7 +5,7 @@ is timed: microseconds of CPU per control step for a whole batch (best of 5).
 
 Usage:
     OMP_NUM_THREADS=1 python bench/rigid/bench_locomotion_math.py
-    # the previous version, for comparison: PYTHONPATH=OLD/plugins/robot python bench/rigid/bench_locomotion_math.py
+    # another version, for comparison (a second checkout OLD): PYTHONPATH=OLD/plugins/robot python bench/rigid/bench_locomotion_math.py
 """
 
 from __future__ import annotations

@@ -9,11 +9,28 @@ import time
 import numpy as np
 
 
+def cpu_model() -> str:
+    """The CPU's model name, family and model (from ``/proc/cpuinfo`` on Linux), else the platform's processor."""
+    info: dict[str, str] = {}
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                key, _, value = line.partition(":")
+                if not key.strip():
+                    break  # the first processor's block is enough
+                info.setdefault(key.strip(), value.strip())
+    except OSError:
+        pass
+    if "model name" not in info:
+        return platform.processor() or platform.machine()
+    return f"{info['model name']} (family {info.get('cpu family', '?')}, model {info.get('model', '?')})"
+
+
 def machine() -> str:
-    """CPU count, load average and Python version, for the record."""
+    """CPU count and model, load average, Python version and date, for the record."""
     load = os.getloadavg()
     return (f"{len(os.sched_getaffinity(0))} cores, load average {load[0]:.2f}/{load[1]:.2f}/{load[2]:.2f}, "
-            f"{platform.processor() or platform.machine()}, Python {platform.python_version()}")
+            f"{cpu_model()}, Python {platform.python_version()}, {time.strftime('%Y-%m-%d')}")
 
 
 def ant_designs(n: int, seed: int = 0) -> tuple[object, list[np.ndarray]]:

@@ -3,8 +3,8 @@
 # learned top designs against the tuned expert baseline (thesis figures 5.5-5.7).
 #
 # Usage: bash bench/soft_fem/coopt_cpu.sh [workdir] [env_steps] [seed]
-#   env_steps  default 80000 (8% of the thesis's 1M; estimated at 1.5-2 h on 2 cores: a 20-s episode of
-#              a reduced crawler costs 2-3.5 s of CPU, and the batch steps on both cores)
+#   env_steps  default 80000 (8% of the thesis's 1M; estimated at 2-3 h on 2 cores: a 20-s episode of
+#              a reduced crawler costs 3-5 s of CPU, and the batch steps on both cores)
 # The Gibbs schedule is the thesis's, scaled to the budget: uniform for the first 20%, entropy down to
 # 0 by 95%. Writes WORK/coopt (the run: plots/weighted_returns.png, designs/best/gait.mp4, ...),
 # WORK/expert (the phase sweep) and WORK/top_designs.json (each top design's deterministic distance).

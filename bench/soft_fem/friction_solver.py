@@ -2,10 +2,9 @@
 
 Unset, a benchmark uses the library's default (``newton``,
 :func:`coopt_soft_fem.fem.contact.newton_friction`); ``COOPT_BENCH_FRICTION_SOLVER=schedule python
-bench/soft_fem/refined_mesh.py ...`` runs every model it builds (full and reduced order) with the one-shot
-schedule instead, the default before session 20. Newton's full-order reference runs are cached under
-names ending in :func:`tag` (``_newton``) and its results recorded under keys ending in it; the
-schedule's keep the plain names of the results measured with it, so that the two never mix.
+bench/soft_fem/bench_reduction.py ...`` runs every model it builds (full and reduced order) with the
+one-shot schedule instead. Cached full-order runs and recorded results carry the solver's name
+(:func:`tag`), so that the two never mix.
 """
 
 from __future__ import annotations
@@ -26,9 +25,8 @@ def solver() -> str:
 
 
 def tag() -> str:
-    """Suffix of cache files and result keys: empty for the schedule (the results recorded before
-    Newton existed), else ``_<solver>``."""
-    return "" if solver() == "schedule" else f"_{solver()}"
+    """Suffix of cache files: ``_<solver>``."""
+    return f"_{solver()}"
 
 
 def apply() -> None:

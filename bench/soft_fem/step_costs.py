@@ -11,8 +11,9 @@ rows both ways (precomputed products, and from edge differences, :func:`rows_fro
 tangent ``Q^T Q``, the force, the pressure product on the upper triangles of the symmetric tensor
 and on the whole tensor; and, on the same rows: ``ssyrk`` for the tangent, one matrix-free product
 ``Q^T (Q v)`` (what a Krylov solve pays per iteration), and both implementations of the friction
-terms on the current floor contact. Milliseconds, median of repeats (docs/soft_fem_results.md,
-sessions 11 and 13).
+terms on the current floor contact. Milliseconds, median of repeats (docs/soft_fem_results.md, "Where a
+reduced step's time goes"). Needs the reduction in the cache (the refined one: ``python -m
+coopt_soft_fem.build_reductions --refine 2 --p-max 240 --mode-tol 0.0001 --hyper-tol 0.001``).
 """
 
 from __future__ import annotations

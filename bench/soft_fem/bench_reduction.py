@@ -98,7 +98,7 @@ def machine() -> str:
 
 def record(path: Path, key: str, result: dict, what: str) -> None:
     """Append one run's ``result`` under ``key`` of the JSON file ``path`` (re-read first: stages may run side
-    by side), with this machine, today's date and the friction solver."""
+    by side), with this machine, the date and the friction solver."""
     report = json.loads(path.read_text()) if path.exists() else {}
     entry = report.setdefault(key, {"what": what, "runs": []})
     entry["what"] = what
@@ -592,4 +592,9 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from coopt_core.errors import CooptError
+
+    try:
+        main()
+    except CooptError as err:  # a missing reduction names the command that builds it
+        sys.exit(f"{Path(__file__).name}: error: {err}")

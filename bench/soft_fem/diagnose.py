@@ -302,4 +302,9 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    from coopt_core.errors import CooptError
+
+    try:
+        main()
+    except CooptError as err:  # a missing reduction names the command that builds it
+        sys.exit(f"{Path(__file__).name}: error: {err}")

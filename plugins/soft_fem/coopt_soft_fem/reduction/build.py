@@ -222,7 +222,7 @@ def load_reductions(geom: LegGeometry = DEFAULT_LEG, mode_tol: float = 0.0032, h
                            if not (cache_dir() / f"{key}_{n}.npz").exists())
     flags = ((f" --refine {geom.refine}" if geom.refine != 1 else "")
              + (f" --p-max {p_max:g}" if p_max != DEFAULT_P_MAX else ""))
-    # measured: refine=2 snapshots 2,153 CPU-s on a Zen-5 core, 5,167 on a 2.0-GHz one; each reduction 215-245 s
+    # measured: refine=2 snapshots 2,153 CPU-s on a Zen-5 VM, 5,167 on an older EPYC VM; each reduction 215-245 s
     gaits = preset.gait_snapshots if preset is not None else 0
     cost = ("about 35-90 CPU-minutes of full-order snapshots for a refine=2 mesh, once, cached and reused; then "
             "about 4 CPU-minutes per reduction" if geom.refine != 1 and not gaits else

@@ -237,6 +237,6 @@ def load_reductions(geom: LegGeometry = DEFAULT_LEG, mode_tol: float = 0.0032, h
     fallback = "sim.preset=null or sim.mode=full" if preset is not None else "sim.mode=full"
     raise ConfigError(
         f"Missing reduction file {missing}: {what} of this crawler (p_max {p_max:g}, leg geometry {geom}) is "
-        f"not in the cache {cache_dir()} nor shipped in {PACKAGED}, which holds reductions of the default leg mesh only. "
-        f"Build it once with '{command}'{other} ({cost}), or use {fallback}."
+        f"not in the cache {cache_dir()} nor shipped in {PACKAGED}, which holds reductions of the default leg mesh "
+        f"only. Build it once with '{command}'{other} ({cost}), or use {fallback}."
     )

@@ -49,6 +49,8 @@ class Algorithm(abc.ABC):
     name: str = ""
     requires: ClassVar[tuple[str, ...]] = ()
     """Config groups this algorithm builds components from (e.g. ``("trainer", "distribution")``)."""
+    plotted_metrics: ClassVar[tuple[str, ...]] = ()
+    """Metrics that ``plots/metrics.png`` draws first (the default: returns, losses, entropy)."""
 
     @abc.abstractmethod
     def setup(self, ctx: RunContext) -> None:

@@ -4,6 +4,13 @@ A :class:`DesignBatchEnv` steps ``n`` environments, one per design, whose observ
 sizes may differ. Observations and actions are padded to the largest size; masks say which entries
 are real. Environments reset automatically at the end of an episode; finished episodes' returns
 and lengths are reported per design, with an ``unstable`` flag where the simulator diverged.
+
+There is one implementation, :class:`ShardedDesignBatchEnv`: the designs are cut into contiguous
+shards, each stepped by a :class:`BatchWorker` that an executor hosts (in this process, in local
+processes, or remotely; see :mod:`coopt_core.executor`). A simulator supplies the worker of its
+engine; the bookkeeping every worker shares (auto-reset, returns, lengths, unstable episodes) is
+written once, in :class:`BatchWorker`. :class:`EnvWorker` steps a list of ``gymnasium.Env`` and is
+what a simulator gets by default.
 """
 
 from __future__ import annotations
@@ -11,12 +18,15 @@ from __future__ import annotations
 import abc
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
 
 from coopt_core.design_space import Design
+
+if TYPE_CHECKING:
+    from coopt_core.executor import Executor
 
 
 @dataclass
@@ -52,6 +62,8 @@ class BatchStep:
 class DesignBatchEnv(abc.ABC):
     """Steps ``n`` designs at once with padded observations/actions and auto-reset.
 
+    Public methods validate, then call the ``_methods`` that implementations provide.
+
     Attributes:
         designs: The designs, in batch order.
         features: Their design features, shape ``(n, feature_dim)``.
@@ -79,51 +91,169 @@ class DesignBatchEnv(abc.ABC):
         """Padded action size."""
         return int(self.act_mask.shape[1])
 
-    @abc.abstractmethod
     def reset(self, seed: int | None = None) -> np.ndarray:
-        """Reset every environment; return padded observations ``(n, obs_dim)``."""
+        """Reset every environment; return padded observations ``(n, obs_dim)``.
 
-    @abc.abstractmethod
+        Args:
+            seed: Seed of the resets (design ``i`` draws from a seed derived from it and ``i``);
+                None: the batch's own seed.
+        """
+        return self._reset(None if seed is None else int(seed))
+
     def step(self, actions: np.ndarray) -> BatchStep:
-        """Apply padded actions ``(n, act_dim)`` in [-1, 1] (padding ignored) and auto-reset finished envs."""
+        """Apply padded actions ``(n, act_dim)`` in [-1, 1] (padding ignored) and auto-reset finished envs.
+
+        Raises:
+            ValueError: For actions of another shape (a programming error, not a user's).
+        """
+        actions = np.asarray(actions, dtype=np.float64)
+        if actions.shape != (self.num_envs, self.act_dim):
+            raise ValueError(f"Batch actions must have shape {(self.num_envs, self.act_dim)}; got {actions.shape}.")
+        return self._step(actions)
+
+    def render(self, index: int, width: int = 320, height: int = 240) -> np.ndarray | None:
+        """An RGB frame ``(height, width, 3)`` of design ``index``; None where the simulator cannot render.
+
+        Raises:
+            IndexError: For an index outside the batch.
+        """
+        if not 0 <= int(index) < self.num_envs:
+            raise IndexError(f"design {index} of a batch of {self.num_envs}")
+        return self._render(int(index), int(width), int(height))
 
     def close(self) -> None:
         """Release worker processes or native resources."""
 
+    @abc.abstractmethod
+    def _reset(self, seed: int | None) -> np.ndarray: ...
 
-class SerialDesignBatchEnv(DesignBatchEnv):
-    """Steps a list of ``gymnasium.Env`` in this process (the reference implementation).
+    @abc.abstractmethod
+    def _step(self, actions: np.ndarray) -> BatchStep: ...
+
+    def _render(self, index: int, width: int, height: int) -> np.ndarray | None:
+        return None
+
+
+@dataclass
+class ShardStep:
+    """What an engine's shard reports after one step of its ``k`` designs, before auto-reset.
+
+    Attributes:
+        obs: ``(k, width)`` observations (float32, padded to the shard's largest design).
+        reward: ``(k,)`` rewards (float64).
+        terminated: ``(k,)`` episodes that ended in a terminal state.
+        truncated: ``(k,)`` episodes cut by a time limit.
+        unstable: ``(k,)`` designs whose simulation diverged (their episodes end, flagged).
+    """
+
+    obs: np.ndarray
+    reward: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+    unstable: np.ndarray
+
+
+class BatchWorker(abc.ABC):
+    """One shard of a batch: ``k`` designs stepped in one process, hosted by an executor.
+
+    The public methods are what :class:`ShardedDesignBatchEnv` calls through the executor. They keep
+    each design's running return and length, end episodes whose simulation diverged (a non-finite
+    observation or reward, or the engine's flag), reset finished designs and report their episodes.
+    An engine implements the ``_methods``; indices are local to the shard (``0..k-1``).
+    """
+
+    _returns: np.ndarray | None = None
+    _lengths: np.ndarray | None = None
+
+    def sizes(self) -> tuple[np.ndarray, np.ndarray]:
+        """Observation and action sizes ``(k,)`` of each design of the shard."""
+        obs_sizes, act_sizes = self._sizes()
+        obs, act = np.asarray(obs_sizes, dtype=np.int64), np.asarray(act_sizes, dtype=np.int64)
+        self._returns = np.zeros(len(obs))
+        self._lengths = np.zeros(len(obs), dtype=np.int64)
+        return obs, act
+
+    def reset(self, seed: int | None) -> np.ndarray:
+        """Reset every design of the shard (``seed``: the batch's seed, or None); return ``(k, width)``."""
+        self.sizes()  # fresh counters
+        return np.asarray(self._reset(seed), dtype=np.float32)
+
+    def step(self, actions: np.ndarray) -> BatchStep:
+        """One control step of every design, ``actions`` ``(k, >= largest action size)`` in [-1, 1]."""
+        if self._returns is None or self._lengths is None:
+            raise RuntimeError("reset a batch worker before stepping it")
+        out = self._step(actions)
+        obs = np.asarray(out.obs, dtype=np.float32)
+        reward = np.asarray(out.reward, dtype=np.float64)
+        finite_reward = np.isfinite(reward)
+        unstable = np.asarray(out.unstable, dtype=bool) | ~finite_reward | ~np.isfinite(obs).all(axis=1)
+        reward = np.where(finite_reward, reward, 0.0)
+        terminated = np.asarray(out.terminated, dtype=bool) | unstable
+        truncated = np.asarray(out.truncated, dtype=bool) & ~terminated
+        self._returns += reward
+        self._lengths += 1
+        done = terminated | truncated
+        final = obs
+        episodes: list[EpisodeRecord] = []
+        if done.any():
+            idx = np.flatnonzero(done)
+            final = obs.copy()
+            final[idx] = np.nan_to_num(obs[idx])
+            episodes = [EpisodeRecord(int(i), float(self._returns[i]), int(self._lengths[i]), bool(unstable[i]))
+                        for i in idx]
+            self._returns[idx] = 0
+            self._lengths[idx] = 0
+            obs = obs.copy()
+            obs[idx] = self._reset_some(idx)
+        return BatchStep(obs, reward.astype(np.float32), terminated, truncated, final, episodes)
+
+    def render(self, index: int, width: int, height: int) -> np.ndarray | None:
+        """A frame of design ``index`` of the shard; None where the engine cannot render."""
+        return self._render(index, width, height)
+
+    def close(self) -> None:
+        """Release the engine."""
+
+    @abc.abstractmethod
+    def _sizes(self) -> tuple[Sequence[int], Sequence[int]]:
+        """Observation and action sizes of each design."""
+
+    @abc.abstractmethod
+    def _reset(self, seed: int | None) -> np.ndarray:
+        """Reset every design (reseeded from ``seed`` when given); return ``(k, width)`` observations."""
+
+    @abc.abstractmethod
+    def _reset_some(self, indices: np.ndarray) -> np.ndarray:
+        """Reset the designs at ``indices`` (no reseeding); return their observations ``(len(indices), width)``."""
+
+    @abc.abstractmethod
+    def _step(self, actions: np.ndarray) -> ShardStep:
+        """Advance every design by one control step (no auto-reset)."""
+
+    def _render(self, index: int, width: int, height: int) -> np.ndarray | None:
+        return None
+
+
+class EnvWorker(BatchWorker):
+    """A shard of ``gymnasium.Env``, one per design, stepped one after the other.
 
     Actions arrive in [-1, 1] and are rescaled to each env's Box bounds. An env whose ``info``
-    contains ``unstable=True`` (or whose observation is not finite) ends its episode flagged.
+    contains ``unstable=True`` ends its episode flagged. Env ``j`` of a shard that starts at global
+    index ``offset`` resets with seed ``seed + offset + j``, so a batch's numbers do not depend on how
+    it is cut into shards.
 
     Args:
         envs: One environment per design.
-        designs: The designs.
-        features: The designs' feature vectors.
-        seed: Seed of the first reset.
+        offset: Global index of the first env.
     """
 
-    def __init__(
-        self,
-        envs: Sequence[gym.Env],
-        designs: Sequence[Design],
-        features: Sequence[np.ndarray],
-        seed: int | None = None,
-    ) -> None:
+    def __init__(self, envs: Sequence[gym.Env], offset: int = 0) -> None:
         self.envs = list(envs)
-        self.designs = list(designs)
-        self.features = np.stack([np.asarray(f, dtype=np.float32) for f in features])
-        obs_sizes = [int(np.prod(e.observation_space.shape or ())) for e in self.envs]
-        act_sizes = [int(np.prod(e.action_space.shape or ())) for e in self.envs]
-        self.obs_mask = np.arange(max(obs_sizes))[None, :] < np.array(obs_sizes)[:, None]
-        self.act_mask = np.arange(max(act_sizes))[None, :] < np.array(act_sizes)[:, None]
-        self._seed = seed
-        self._returns = np.zeros(len(self.envs))
-        self._lengths = np.zeros(len(self.envs), dtype=np.int64)
-        self._obs = np.zeros(self.obs_mask.shape, dtype=np.float32)
+        self.offset = int(offset)
+        self._obs_sizes = [int(np.prod(e.observation_space.shape or ())) for e in self.envs]
+        self._act_sizes = [int(np.prod(e.action_space.shape or ())) for e in self.envs]
+        self._obs = np.zeros((len(self.envs), max(self._obs_sizes)), dtype=np.float32)
         # per-env action rescaling from [-1, 1] to the Box bounds, precomputed: step() is the hot loop
-        self._act_sizes = act_sizes
         self._act_low: list[np.ndarray | None] = []
         self._act_half_range: list[np.ndarray | None] = []
         for env in self.envs:
@@ -140,50 +270,46 @@ class SerialDesignBatchEnv(DesignBatchEnv):
         flat = np.asarray(obs, dtype=np.float32).reshape(-1)
         self._obs[i, : flat.size] = flat
 
-    def reset(self, seed: int | None = None) -> np.ndarray:
-        seed = self._seed if seed is None else seed
+    def _sizes(self) -> tuple[Sequence[int], Sequence[int]]:
+        return self._obs_sizes, self._act_sizes
+
+    def _reset(self, seed: int | None) -> np.ndarray:
         for i, env in enumerate(self.envs):
-            obs, _ = env.reset(seed=None if seed is None else seed + i)
+            obs, _ = env.reset(seed=None if seed is None else seed + self.offset + i)
             self._put(i, obs)
-        self._returns[:] = 0
-        self._lengths[:] = 0
         return self._obs.copy()
 
-    def step(self, actions: np.ndarray) -> BatchStep:
-        actions = np.asarray(actions, dtype=np.float64)
+    def _reset_some(self, indices: np.ndarray) -> np.ndarray:
+        for i in indices:
+            obs, _ = self.envs[int(i)].reset()
+            self._put(int(i), obs)
+        return self._obs[indices]
+
+    def _step(self, actions: np.ndarray) -> ShardStep:
         n = len(self.envs)
-        reward = np.zeros(n, dtype=np.float32)
+        reward = np.zeros(n)
         terminated = np.zeros(n, dtype=bool)
         truncated = np.zeros(n, dtype=bool)
-        final_obs = np.zeros_like(self._obs)
-        episodes: list[EpisodeRecord] = []
-        clipped = np.clip(actions, -1.0, 1.0)
+        unstable = np.zeros(n, dtype=bool)
+        clipped = np.clip(np.asarray(actions, dtype=np.float64), -1.0, 1.0)
         for i, env in enumerate(self.envs):
             a = clipped[i, : self._act_sizes[i]]
             low, half_range = self._act_low[i], self._act_half_range[i]
             if low is not None and half_range is not None:
                 a = low + (a + 1.0) * half_range
             obs, r, term, trunc, info = env.step(a.reshape(env.action_space.shape))
-            unstable = bool(info.get("unstable", False)) or not np.all(np.isfinite(obs))
-            r = float(r)
-            if not np.isfinite(r):
-                r, unstable = 0.0, True
-            reward[i] = r
-            self._returns[i] += r
-            self._lengths[i] += 1
-            terminated[i] = bool(term) or unstable
-            truncated[i] = bool(trunc) and not terminated[i]
-            if terminated[i] or truncated[i]:
-                flat = np.nan_to_num(np.asarray(obs, dtype=np.float32).reshape(-1))
-                final_obs[i, : flat.size] = flat
-                episodes.append(EpisodeRecord(i, float(self._returns[i]), int(self._lengths[i]), unstable))
-                self._returns[i] = 0
-                self._lengths[i] = 0
-                obs, _ = env.reset()
             self._put(i, obs)
-            if not (terminated[i] or truncated[i]):
-                final_obs[i] = self._obs[i]
-        return BatchStep(self._obs.copy(), reward, terminated, truncated, final_obs, episodes)
+            reward[i] = float(r)
+            terminated[i], truncated[i] = bool(term), bool(trunc)
+            unstable[i] = bool(info.get("unstable", False))
+        return ShardStep(self._obs.copy(), reward, terminated, truncated, unstable)
+
+    def _render(self, index: int, width: int, height: int) -> np.ndarray | None:
+        env = self.envs[index]
+        if env.render_mode != "rgb_array":
+            return None
+        frame = env.render()
+        return None if frame is None else np.asarray(frame)
 
     def close(self) -> None:
         for env in self.envs:
@@ -197,72 +323,39 @@ def split(n: int, parts: int) -> list[slice]:
     return [slice(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
 
 
-class _SerialShard:
-    """A worker of :class:`ShardedDesignBatchEnv`: builds and steps its designs' envs serially."""
-
-    def __init__(self, factory: Callable[[], SerialDesignBatchEnv], offset: int) -> None:
-        self.batch = factory()
-        self.offset = offset
-
-    def masks(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.batch.obs_mask, self.batch.act_mask
-
-    def reset(self, seed: int | None) -> np.ndarray:
-        return self.batch.reset(None if seed is None else seed + self.offset)
-
-    def step(self, actions: np.ndarray) -> BatchStep:
-        return self.batch.step(actions)
-
-    def close(self) -> None:
-        self.batch.close()
-
-
-@dataclass
-class _ShardFactory:
-    """Picklable factory of a :class:`_SerialShard` (called inside the worker)."""
-
-    make_batch: Callable[..., SerialDesignBatchEnv]
-    args: tuple
-    offset: int
-
-    def __call__(self) -> _SerialShard:
-        return _SerialShard(lambda: self.make_batch(*self.args), self.offset)
-
-
 class ShardedDesignBatchEnv(DesignBatchEnv):
-    """A :class:`SerialDesignBatchEnv` cut into contiguous shards, each stepped by an executor's worker.
+    """``n`` designs cut into contiguous shards, each stepped by a :class:`BatchWorker` on an executor.
 
-    Stepping and resets give the same numbers as one serial batch over all designs (each env keeps
-    its global index for its reset seed), only the shards run at once, e.g. one process per core.
+    Stepping and resets give the same numbers however the designs are cut (workers derive every seed
+    from a design's global index), only the shards run at once, e.g. one process per core.
 
     Args:
-        make_shard: ``make_shard(start, stop, *args)`` builds the serial batch of designs
-            ``start:stop`` (inside the worker; picklable for process executors).
-        args: Extra arguments of ``make_shard``.
         designs: All designs, in batch order.
         features: Their feature vectors.
+        workers: One picklable factory per shard, called where the shard runs, returning its worker.
+        slices: The shards' contiguous slices of ``designs`` (see :func:`split`), one per factory.
         executor: Where the shards run (see :mod:`coopt_core.executor`).
-        shards: Number of shards (at most one per design).
         seed: Seed of the first reset.
     """
 
-    def __init__(self, make_shard: Callable[..., SerialDesignBatchEnv], args: tuple, designs: Sequence[Design],
-                 features: Sequence[np.ndarray], executor: Any, shards: int, seed: int | None = None) -> None:
+    def __init__(self, designs: Sequence[Design], features: Sequence[np.ndarray],
+                 workers: Sequence[Callable[[], BatchWorker]], slices: Sequence[slice], executor: Executor,
+                 seed: int | None = None) -> None:
+        if len(workers) != len(slices):
+            raise ValueError(f"{len(workers)} worker factories for {len(slices)} shards")
         self.designs = list(designs)
-        self.features = np.stack([np.asarray(f, dtype=np.float32) for f in features])
-        n = len(self.designs)
-        self.slices = split(n, int(shards))
+        self.features = np.stack([np.asarray(f, dtype=np.float32).reshape(-1) for f in features])
+        self.slices = list(slices)
         self.executor = executor
-        executor.start([_ShardFactory(make_shard, (s.start, s.stop, *args), s.start) for s in self.slices])
-        masks = executor.call("masks", [()] * len(self.slices))
-        width = max(m[0].shape[1] for m in masks), max(m[1].shape[1] for m in masks)
-        self.obs_mask = np.zeros((n, width[0]), dtype=bool)
-        self.act_mask = np.zeros((n, width[1]), dtype=bool)
-        for s, (om, am) in zip(self.slices, masks):
-            self.obs_mask[s, : om.shape[1]] = om
-            self.act_mask[s, : am.shape[1]] = am
-        self._seed = seed
+        self._closed = True
+        executor.start(list(workers))
         self._closed = False
+        sizes = executor.call("sizes", [()] * len(self.slices))
+        obs_sizes = np.concatenate([s[0] for s in sizes])
+        act_sizes = np.concatenate([s[1] for s in sizes])
+        self.obs_mask = np.arange(obs_sizes.max())[None, :] < obs_sizes[:, None]
+        self.act_mask = np.arange(act_sizes.max())[None, :] < act_sizes[:, None]
+        self._seed = seed
 
     def _gather(self, parts: list[np.ndarray]) -> np.ndarray:
         out = np.zeros((self.num_envs, self.obs_dim), dtype=np.float32)
@@ -270,12 +363,11 @@ class ShardedDesignBatchEnv(DesignBatchEnv):
             out[s, : part.shape[1]] = part
         return out
 
-    def reset(self, seed: int | None = None) -> np.ndarray:
+    def _reset(self, seed: int | None) -> np.ndarray:
         seed = self._seed if seed is None else seed
         return self._gather(self.executor.call("reset", [(seed,)] * len(self.slices)))
 
-    def step(self, actions: np.ndarray) -> BatchStep:
-        actions = np.asarray(actions, dtype=np.float64)
+    def _step(self, actions: np.ndarray) -> BatchStep:
         steps = self.executor.call("step", [(actions[s],) for s in self.slices])
         episodes = [EpisodeRecord(s.start + e.index, e.ret, e.length, e.unstable)
                     for s, st in zip(self.slices, steps) for e in st.episodes]
@@ -285,7 +377,80 @@ class ShardedDesignBatchEnv(DesignBatchEnv):
             self._gather([st.final_obs for st in steps]), episodes,
         )
 
+    def _render(self, index: int, width: int, height: int) -> np.ndarray | None:
+        for k, s in enumerate(self.slices):
+            if s.start <= index < s.stop:
+                return self.executor.call_one(k, "render", (index - s.start, width, height))
+        raise IndexError(index)
+
     def close(self) -> None:
         if not self._closed:
             self.executor.close()
             self._closed = True
+
+
+class SerialDesignBatchEnv(ShardedDesignBatchEnv):
+    """A batch of ready-made ``gymnasium.Env``, stepped in this process (one :class:`EnvWorker`).
+
+    Args:
+        envs: One environment per design.
+        designs: The designs.
+        features: The designs' feature vectors.
+        seed: Seed of the first reset (env ``i`` resets with ``seed + i``).
+    """
+
+    def __init__(self, envs: Sequence[gym.Env], designs: Sequence[Design], features: Sequence[np.ndarray],
+                 seed: int | None = None) -> None:
+        from coopt_core.executor import InlineExecutor
+
+        worker = EnvWorker(envs)
+        self.envs = worker.envs
+        super().__init__(designs, features, [lambda: worker], [slice(0, len(worker.envs))], InlineExecutor(), seed)
+
+
+class PaddedBatchEnv(DesignBatchEnv):
+    """A batch whose observations and actions are padded to fixed sizes, e.g. to the bound a
+    simulator declares for a space (:meth:`~coopt_core.simulator.EpisodicSimulator.padded_sizes`),
+    so that one policy sees every batch at the same size.
+
+    Args:
+        env: The batch to wrap (closed with this one).
+        obs_dim: Observation size to pad to (at least the batch's).
+        act_dim: Action size to pad to (at least the batch's).
+
+    Raises:
+        ValueError: If the batch is larger than the sizes.
+    """
+
+    def __init__(self, env: DesignBatchEnv, obs_dim: int, act_dim: int) -> None:
+        if env.obs_dim > obs_dim or env.act_dim > act_dim:
+            raise ValueError(
+                f"A batch with observations of size {env.obs_dim} and actions of size {env.act_dim} does not fit "
+                f"the padded sizes {obs_dim} and {act_dim}."
+            )
+        self.env = env
+        self.designs = env.designs
+        self.features = env.features
+        self.obs_mask = np.zeros((env.num_envs, obs_dim), dtype=bool)
+        self.obs_mask[:, : env.obs_dim] = env.obs_mask
+        self.act_mask = np.zeros((env.num_envs, act_dim), dtype=bool)
+        self.act_mask[:, : env.act_dim] = env.act_mask
+
+    def _pad(self, obs: np.ndarray) -> np.ndarray:
+        out = np.zeros((obs.shape[0], self.obs_dim), dtype=np.float32)
+        out[:, : obs.shape[1]] = obs
+        return out
+
+    def _reset(self, seed: int | None) -> np.ndarray:
+        return self._pad(self.env.reset(seed=seed))
+
+    def _step(self, actions: np.ndarray) -> BatchStep:
+        st = self.env.step(actions[:, : self.env.act_dim])
+        return BatchStep(self._pad(st.obs), st.reward, st.terminated, st.truncated, self._pad(st.final_obs),
+                         st.episodes)
+
+    def _render(self, index: int, width: int, height: int) -> np.ndarray | None:
+        return self.env.render(index, width, height)
+
+    def close(self) -> None:
+        self.env.close()

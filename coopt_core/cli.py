@@ -156,6 +156,9 @@ def resolve_components(overrides: list[str], registry: Registry) -> list[str]:
     defaults: dict[str, str] = {}
     for comp in (registry.get("sim", chosen["sim"][0]), space):  # the space's choices win
         defaults.update(comp.defaults)
+    trainer = (chosen.get("trainer") or [defaults.get("trainer", "")])[0]
+    if trainer in registry.components["trainer"]:  # a trainer's own defaults (its controller) come last
+        defaults = {**registry.get("trainer", trainer).defaults, **defaults}
     added = [group for group in GROUP_ORDER[2:]
              if group not in chosen and group in defaults and defaults[group] in registry.components[group]]
     out += [f"+{group}={defaults[group]}" for group in added]
@@ -302,7 +305,7 @@ def print_result(run_dir: Path, result: RunResult) -> None:
 def cmd_run(args: list[str]) -> int:
     """``coopt run [+space=X +sim=Y ...]``."""
     registry = get_registry()
-    hydra_support.install(registry.config_dirs())
+    hydra_support.install(registry)
     flags, overrides = _split_hydra_args(args)
     informational = any(f in ("--help", "-h", "--hydra-help", "--info", "-i", "--cfg", "-c", "--version")
                         for f in flags)
@@ -454,16 +457,14 @@ def cmd_report(args: list[str]) -> int:
     ns = _run_dir_arg("coopt report", args, "Redraw a run's plots from its files.")
     run = Run(load_run_config(ns.run_dir), ns.run_dir)
     summary = read_summary(ns.run_dir)
-    drawn = []
     if summary is not None:
         ctx, algo = run.load_finished()
         result = RunResult(ctx.space.from_json(summary["best_design"]), float(summary["best_score"]),
                            summary.get("score_name", "return"))
         algo.write_artifacts(ctx, result)
-        unit = algo.progress_unit
+        drawn = run.report(algo.progress_unit, algo.plotted_metrics)
     else:
-        unit = "iterations"
-    drawn = run.report(unit)
+        drawn = run.report()
     for path in sorted((ns.run_dir / "plots").glob("*")) if (ns.run_dir / "plots").exists() else drawn:
         print(path)
     return 0

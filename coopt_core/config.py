@@ -22,7 +22,7 @@ def compose_run_config(overrides: Sequence[str], registry: Registry | None = Non
     from coopt_core.cli import resolve_components
 
     registry = registry or get_registry()
-    hydra_support.install(registry.config_dirs())
+    hydra_support.install(registry)
     return compose_resolved(resolve_components(list(overrides), registry))
 
 
@@ -37,7 +37,7 @@ def compose_component(registry: Registry, ctype: str, name: str) -> DictConfig:
     """Compose one component's config node (``+<ctype>=<name>``) and resolve it at the default budget."""
     from omegaconf import OmegaConf
 
-    hydra_support.install(registry.config_dirs())
+    hydra_support.install(registry)
     GlobalHydra.instance().clear()
     with initialize_config_module(config_module="coopt_conf", version_base="1.3"):
         cfg = compose(config_name="config", overrides=[f"+{ctype}={name}"])

@@ -1,13 +1,22 @@
-"""Controllers: design-conditioned policies and inference networks (torch modules)."""
+"""Controllers: design-conditioned policies and inference networks (torch modules).
+
+A ``controller`` component that a trainer of episodic simulators builds (e.g. ``ppo``'s policy) is
+registered as a :class:`PolicyFactory`: the trainer passes the batch's sizes, the space, the task
+and the run's generator, and the config passes the controller's own hyperparameters.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 import torch
 
 from coopt_core.checkpoint import load_tensors, save_tensors
+
+if TYPE_CHECKING:
+    from coopt_core.design_space import DesignSpace
+    from coopt_core.task import Task
 
 
 class Controller(torch.nn.Module):
@@ -42,3 +51,25 @@ class Controller(torch.nn.Module):
         ctrl = cls(**{**data["hparams"], **overrides})
         ctrl.load_state_dict(data["state"])
         return ctrl
+
+
+class PolicyFactory(Protocol):
+    """How a trainer builds its policy from the ``controller`` group (``ctx.make("controller", ...)``).
+
+    The factory's other keyword arguments are the controller's config parameters.
+    """
+
+    def __call__(self, *, obs_dim: int, act_dim: int, feat_dim: int, space: DesignSpace, task: Task,
+                 generator: torch.Generator | None, **params: Any) -> Controller:
+        """Build the policy.
+
+        Args:
+            obs_dim: Padded observation size of the batches it will see.
+            act_dim: Padded action size.
+            feat_dim: Design-feature size (``space.feature_dim``).
+            space: The design space (e.g. to read a grammar's bounds).
+            task: The task (e.g. to read how many terrain samples it observes).
+            generator: The source of the initial weights (the run's torch generator).
+            **params: The controller's config parameters.
+        """
+        ...

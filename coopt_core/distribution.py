@@ -73,6 +73,15 @@ class DesignDistribution(torch.nn.Module, abc.ABC):
         with torch.no_grad():
             return float(self._entropy())
 
+    def on_env_steps(self, env_steps: int) -> dict[str, Any]:
+        """Called by the co-optimization loop after each iteration with the env steps so far, for
+        schedules that follow training progress (pruning a mixture, annealing an entropy target).
+
+        Returns:
+            Metrics to log; the default does nothing and returns ``{}``.
+        """
+        return {}
+
     def update(self, designs: Sequence[Design], returns: Sequence[float]) -> dict[str, float]:
         """One score-function step toward designs with high returns.
 

@@ -1,10 +1,10 @@
 """Where batched simulation runs: a small executor interface and its local implementations.
 
-An executor hosts one *worker* object per shard of a batch and calls the same method on all of them
-at once. Algorithms never see it: batches use it (:class:`~coopt_core.batch.ShardedDesignBatchEnv`
-for any simulator's gymnasium envs, ``coopt_robot``'s rigid batch for the rigid engines). A Ray backend
-implements the same three methods with actors (``start`` creates them, ``call`` is a ``ray.get``
-over ``actor.method.remote(*args)``) without touching algorithms.
+An executor hosts one worker (a :class:`~coopt_core.batch.BatchWorker`) per shard of a batch and
+calls the same method on all of them at once. Only :class:`~coopt_core.batch.ShardedDesignBatchEnv`
+uses it; simulators pick one by name (``sim.executor``) through :func:`executor_for`, and algorithms
+never see it. A remote backend implements the same methods (``start`` creates the workers where
+they run, ``call`` broadcasts a method call and gathers the results in order).
 """
 
 from __future__ import annotations
@@ -14,19 +14,22 @@ import multiprocessing as mp
 import os
 import traceback
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from coopt_core.errors import ConfigError, UnstableSimulationError
 from coopt_core.threads import free_cores
 
-__all__ = ["Executor", "InlineExecutor", "ProcessExecutor", "free_cores"]
+if TYPE_CHECKING:
+    from coopt_core.batch import BatchWorker
+
+__all__ = ["EXECUTORS", "Executor", "InlineExecutor", "ProcessExecutor", "executor_for", "free_cores"]
 
 
 class Executor(abc.ABC):
     """Hosts workers and broadcasts method calls to them."""
 
     @abc.abstractmethod
-    def start(self, factories: Sequence[Callable[[], Any]]) -> None:
+    def start(self, factories: Sequence[Callable[[], BatchWorker]]) -> None:
         """Create one worker per factory (factories must be picklable for remote executors)."""
 
     @abc.abstractmethod
@@ -51,9 +54,9 @@ class InlineExecutor(Executor):
     """Runs the workers in this process, one after the other (no parallelism, no IPC)."""
 
     def __init__(self) -> None:
-        self.workers: list[Any] = []
+        self.workers: list[BatchWorker] = []
 
-    def start(self, factories: Sequence[Callable[[], Any]]) -> None:
+    def start(self, factories: Sequence[Callable[[], BatchWorker]]) -> None:
         self.workers = [f() for f in factories]
 
     def call(self, method: str, args: Sequence[tuple]) -> list[Any]:
@@ -64,9 +67,7 @@ class InlineExecutor(Executor):
 
     def close(self) -> None:
         for w in self.workers:
-            close = getattr(w, "close", None)
-            if close is not None:
-                close()
+            w.close()
         self.workers = []
 
     @property
@@ -74,7 +75,7 @@ class InlineExecutor(Executor):
         return len(self.workers)
 
 
-def _serve(conn: Any, factory: Callable[[], Any]) -> None:
+def _serve(conn: Any, factory: Callable[[], BatchWorker]) -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     try:
         from threadpoolctl import threadpool_limits
@@ -100,9 +101,7 @@ def _serve(conn: Any, factory: Callable[[], Any]) -> None:
             conn.send(("ok", getattr(worker, method)(*args)))
         except BaseException as exc:  # noqa: BLE001
             conn.send(("error", f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}"))
-    close = getattr(worker, "close", None)
-    if close is not None:
-        close()
+    worker.close()
 
 
 class ProcessExecutor(Executor):
@@ -127,7 +126,7 @@ class ProcessExecutor(Executor):
         self.conns: list[Any] = []
         self.procs: list[Any] = []
 
-    def start(self, factories: Sequence[Callable[[], Any]]) -> None:
+    def start(self, factories: Sequence[Callable[[], BatchWorker]]) -> None:
         for f in factories:
             parent, child = self.ctx.Pipe()
             proc = self.ctx.Process(target=_serve, args=(child, f), daemon=True)
@@ -179,12 +178,18 @@ class ProcessExecutor(Executor):
             pass
 
 
-def make_executor(kind: str) -> Executor:
-    """``"process"`` or ``"inline"``."""
-    if kind == "process":
-        return ProcessExecutor()
-    if kind == "inline":
-        return InlineExecutor()
-    from coopt_core.errors import unknown_name
+EXECUTORS: dict[str, Callable[[], Executor]] = {"inline": InlineExecutor, "process": ProcessExecutor}
+"""The executors every episodic simulator offers, by the name ``sim.executor`` gives."""
 
-    raise unknown_name("executor", kind, ["process", "inline"])
+
+def executor_for(name: str) -> Executor:
+    """A new executor of kind ``name`` (a key of :data:`EXECUTORS`).
+
+    Raises:
+        UnknownComponentError: For another name, listing the valid ones.
+    """
+    if name not in EXECUTORS:
+        from coopt_core.errors import unknown_name
+
+        raise unknown_name("executor", name, EXECUTORS, hint="Set it with sim.executor=NAME.")
+    return EXECUTORS[name]()

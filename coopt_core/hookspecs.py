@@ -11,8 +11,15 @@ Each ``register_*`` hook receives a ``register`` callable::
     register(factory, name="my_space", description="One line.", defaults={...})
 
 ``factory`` is a class or function whose keyword arguments are the component's config parameters.
-``defaults`` (optional, spaces and simulators) names the components a run uses when the command line
-does not, e.g. ``{"algorithm": "coopt", "trainer": "ppo"}``.
+``defaults`` (optional) names the components a run uses with this one when the command line does
+not, e.g. a space's ``{"algorithm": "coopt", "trainer": "ppo"}`` or a trainer's ``{"controller":
+"mlp"}`` (the space's choices win over the simulator's, which win over the trainer's), and settings
+of those default components as ``{"trainer.n_steps": 128}``.
+
+A component that was removed or renamed stays known by name, so that an old config gets a clear
+error::
+
+    register(name="old_name", retired="it was merged into 'new_name'; use +trainer=new_name.")
 """
 
 from __future__ import annotations

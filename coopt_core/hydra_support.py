@@ -1,12 +1,13 @@
 """Hydra glue: the plugins' config search path and the ``by_budget`` resolver.
 
 Config groups come from plugin packages through one ``SearchPathPlugin`` of ours, registered in
-our own process only (no global ``hydra_plugins`` namespace scan).
+our own process only (no global ``hydra_plugins`` namespace scan). Components whose parameters are a
+dataclass get it as a config node ``GROUP/NAME_schema`` in Hydra's ``ConfigStore``, which their YAML extends.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from hydra.core.config_search_path import ConfigSearchPath
 from hydra.core.plugins import Plugins
@@ -14,6 +15,9 @@ from hydra.plugins.search_path_plugin import SearchPathPlugin
 from omegaconf import DictConfig, OmegaConf
 
 from coopt_core.errors import ConfigError
+
+if TYPE_CHECKING:
+    from coopt_core.registry import Registry
 
 _CONFIG_DIRS: list[str] = []
 
@@ -26,9 +30,15 @@ class CooptSearchPathPlugin(SearchPathPlugin):
             search_path.append(provider="coopt-plugin", path=path)
 
 
-def install(config_dirs: list[str]) -> None:
-    """Register the search-path plugin for ``config_dirs`` and the resolvers (idempotent)."""
-    _CONFIG_DIRS[:] = list(config_dirs)
+def install(registry: Registry) -> None:
+    """Put the plugins' config directories on Hydra's search path, store the components' config
+    schemas (:meth:`~coopt_core.registry.Registry.config_schemas`) and register the resolvers (idempotent)."""
+    from hydra.core.config_store import ConfigStore
+
+    _CONFIG_DIRS[:] = registry.config_dirs()
+    store = ConfigStore.instance()
+    for group, name, node in registry.config_schemas():
+        store.store(group=group, name=name, node=node, provider="coopt")
     plugins = Plugins.instance()
     registered = {cls.__name__ for cls in plugins.discover(SearchPathPlugin)}
     if CooptSearchPathPlugin.__name__ not in registered:

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from coopt_core.metrics import read_metrics
 
-PREFERRED = ("return_mean", "return_max", "loss", "rmse", "entropy", "expected_beacons", "dist_loss")
+PREFERRED = ("return_mean", "return_max", "loss", "rmse", "entropy")
+"""Metrics drawn first when the algorithm names none (:attr:`~coopt_core.algorithm.Algorithm.plotted_metrics`)."""
 SKIP = {"iteration", "wall_time", "env_steps", "progress"}
 
 
@@ -36,8 +38,16 @@ def _numeric_series(records: list[dict[str, Any]]) -> dict[str, list[tuple[float
     return series
 
 
-def plot_metrics(run_dir: Path, unit: str = "iterations", max_panels: int = 6) -> Path | None:
-    """Draw the main scalar metrics against progress into ``plots/metrics.png``; return its path."""
+def plot_metrics(run_dir: Path, unit: str = "iterations", max_panels: int = 6,
+                 preferred: Sequence[str] = ()) -> Path | None:
+    """Draw the main scalar metrics against progress into ``plots/metrics.png``; return its path.
+
+    Args:
+        run_dir: The run directory.
+        unit: What the x axis counts.
+        max_panels: Most panels.
+        preferred: Metrics drawn first (then :data:`PREFERRED`, then the others by name).
+    """
     records = list(read_metrics(run_dir / "metrics.jsonl"))
     series = _numeric_series(records)
     if not series:
@@ -47,7 +57,8 @@ def plot_metrics(run_dir: Path, unit: str = "iterations", max_panels: int = 6) -
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    keys = [k for k in PREFERRED if k in series] + sorted(k for k in series if k not in PREFERRED)
+    first = list(dict.fromkeys([*preferred, *PREFERRED]))
+    keys = [k for k in first if k in series] + sorted(k for k in series if k not in first)
     keys = keys[:max_panels]
     cols = min(3, len(keys))
     rows = math.ceil(len(keys) / cols)

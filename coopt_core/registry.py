@@ -8,6 +8,7 @@ others keep working. ``COOPT_DISABLE_PLUGINS=a,b`` skips chosen plugins.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.metadata
 import inspect
 import os
@@ -80,6 +81,7 @@ class Registry:
         self.pm = pluggy.PluginManager(hookspecs.PROJECT)
         self.pm.add_hookspecs(hookspecs)
         self.components: dict[str, dict[str, Component]] = {t: {} for t in hookspecs.component_hooks()}
+        self.retired: dict[str, dict[str, str]] = {t: {} for t in hookspecs.component_hooks()}
         self.broken: list[BrokenPlugin] = []
         self.disabled = {p.strip() for p in os.environ.get(DISABLE_ENV, "").split(",") if p.strip()}
         self._builtin_plugins()
@@ -129,11 +131,19 @@ class Registry:
         plugin = impl.plugin_name
 
         def register(
-            factory: Callable[..., Any],
+            factory: Callable[..., Any] | None = None,
             name: str | None = None,
             description: str = "",
             defaults: Mapping[str, str] | None = None,
+            retired: str | None = None,
         ) -> None:
+            if retired is not None:  # a former component: naming it says what replaced it
+                if not name:
+                    raise ValueError("register(retired=...) needs a name")
+                self.retired[ctype][name] = retired
+                return
+            if factory is None:
+                raise ValueError("register() needs a factory")
             cname = name or getattr(factory, "name", "") or getattr(factory, "__name__", "")
             if not cname:
                 raise ValueError("register() needs a name")
@@ -144,10 +154,11 @@ class Registry:
             self.components[ctype][cname] = Component(ctype, cname, factory, plugin, desc, dict(defaults or {}))
 
         before = {t: dict(c) for t, c in self.components.items()}
+        retired_before = {t: dict(c) for t, c in self.retired.items()}
         try:
             impl.function(register=register)
         except Exception as exc:
-            self.components = before
+            self.components, self.retired = before, retired_before
             self.broken.append(BrokenPlugin(plugin, f"{impl.function.__name__} failed: {type(exc).__name__}: {exc}"))
 
     # -- queries ----------------------------------------------------------------------------
@@ -156,6 +167,10 @@ class Registry:
         if ctype not in self.components:
             raise unknown_name("component type", ctype, self.components)
         table = self.components[ctype]
+        if name not in table and name in self.retired[ctype]:
+            raise ConfigError(
+                f"The {hookspecs.COMPONENT_LABELS[ctype]} '{name}' no longer exists: {self.retired[ctype][name]}"
+            )
         if name not in table:
             hint = ""
             broken = [b.name for b in self.broken]
@@ -174,6 +189,21 @@ class Registry:
         for result in self.pm.hook.register_config_dirs():
             dirs.extend(result or [])
         return dirs
+
+    def config_schemas(self) -> list[tuple[str, str, dict[str, Any]]]:
+        """``(group, name + "_schema", defaults)`` of every component with a dataclass ``config_class``.
+
+        A component whose parameters are a dataclass (e.g. ``ppo``'s :class:`~coopt_rl.trainer.PPOTrainerConfig`)
+        keeps its defaults there only; its YAML config extends this node (``defaults: [NAME_schema,
+        _self_]``) and sets only what differs, e.g. values that depend on the budget.
+        """
+        out = []
+        for ctype, table in self.components.items():
+            for name, comp in table.items():
+                config_class = getattr(comp.factory, "config_class", None)
+                if isinstance(config_class, type) and dataclasses.is_dataclass(config_class):
+                    out.append((ctype, f"{name}_schema", {"name": name, **dataclasses.asdict(config_class())}))
+        return out
 
     def compatible_simulators(self, space_name: str) -> list[str]:
         """Names of the simulators that accept the designs of space ``space_name``."""
@@ -226,8 +256,39 @@ class Registry:
         return self.create(ctype, str(name), params, **extra)
 
 
+def check_fields(config_class: type, params: Mapping[str, Any], label: str,
+                 retired: Mapping[str, str] | None = None) -> None:
+    """Reject parameters that are not fields of the dataclass ``config_class``, or of the wrong type.
+
+    Args:
+        config_class: A dataclass whose fields are the component's parameters.
+        params: The parameters given.
+        label: The component, for messages (e.g. ``"trainer 'ppo'"``).
+        retired: Former parameters and what replaced them, for a message that says so.
+
+    Raises:
+        ConfigError: Naming the parameter and the valid ones.
+    """
+    valid = [f.name for f in dataclasses.fields(config_class)]
+    hints = typing.get_type_hints(config_class)
+    for key, value in params.items():
+        if retired and key in retired:
+            raise ConfigError(f"{label.capitalize()} no longer takes '{key}': {retired[key]}.")
+        if key not in valid:
+            raise ConfigError(
+                f"{label.capitalize()} has no parameter '{key}'.{did_you_mean(key, valid)} "
+                f"Its parameters: {', '.join(valid)}."
+            )
+        if not _value_fits(value, hints[key]):
+            raise ConfigError(f"Parameter '{key}' of {label} must be {_type_name(hints[key])}; got {value!r} "
+                              f"({type(value).__name__}).")
+
+
 def check_parameters(comp: Component, params: Mapping[str, Any], extra: Mapping[str, Any]) -> None:
-    """Reject parameters a factory does not take, and values whose type contradicts its annotations."""
+    """Reject parameters a factory does not take, and values whose type contradicts its annotations.
+
+    A factory that takes ``**params`` checks them itself (e.g. with :func:`check_fields`).
+    """
     try:
         target = comp.factory.__init__ if inspect.isclass(comp.factory) else comp.factory
         sig = inspect.signature(target)

@@ -16,8 +16,10 @@ from __future__ import annotations
 import importlib.metadata
 import json
 import platform
+import re
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -78,10 +80,10 @@ def build_context(cfg: DictConfig, run_dir: Path, registry: Registry | None = No
 
 def package_versions() -> dict[str, str]:
     """Versions of coopt, its plugins and main dependencies, for ``summary.json``."""
-    names = ["coopt-core", "torch", "numpy", "gymnasium", "mujoco", "pybullet", "hydra-core"]
+    names = ["coopt-core", *_requirements("coopt-core")]
     for ep in importlib.metadata.entry_points(group=hookspecs.PROJECT):
-        if ep.dist is not None:
-            names.append(ep.dist.name)
+        if ep.dist is not None:  # each plugin and what it depends on (its engine, e.g. mujoco)
+            names += [ep.dist.name, *_requirements(ep.dist.name)]
     out = {"python": platform.python_version()}
     for name in dict.fromkeys(names):
         try:
@@ -89,6 +91,15 @@ def package_versions() -> dict[str, str]:
         except importlib.metadata.PackageNotFoundError:
             continue
     return out
+
+
+def _requirements(dist: str) -> list[str]:
+    """Names of the packages distribution ``dist`` requires (extras left out)."""
+    try:
+        requires = importlib.metadata.requires(dist) or []
+    except importlib.metadata.PackageNotFoundError:
+        return []
+    return [m.group(0) for r in requires if "extra ==" not in r and (m := re.match(r"[A-Za-z0-9_.\-]+", r))]
 
 
 class Run:
@@ -213,11 +224,11 @@ class Run:
         }
         write_json(self.run_dir / "summary.json", summary)
         algo.write_artifacts(ctx, result)
-        self.report(algo.progress_unit)
+        self.report(algo.progress_unit, algo.plotted_metrics)
 
-    def report(self, unit: str = "iterations") -> list[Path]:
-        """(Re)draw the generic plots from ``metrics.jsonl``."""
-        out = [plot_metrics(self.run_dir, unit), plot_sampled_returns(self.run_dir),
+    def report(self, unit: str = "iterations", preferred: Sequence[str] = ()) -> list[Path]:
+        """(Re)draw the generic plots from ``metrics.jsonl`` (``preferred``: metrics drawn first)."""
+        out = [plot_metrics(self.run_dir, unit, preferred=preferred), plot_sampled_returns(self.run_dir),
                plot_weighted_returns(self.run_dir)]
         return [p for p in out if p is not None]
 

@@ -11,19 +11,22 @@ Two modes cover the four systems of the thesis:
 from __future__ import annotations
 
 import abc
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, ClassVar
 
 from coopt_core.design_space import Design, DesignSpace
-from coopt_core.errors import IncompatibleComponentsError
+from coopt_core.errors import ConfigError, IncompatibleComponentsError
+from coopt_core.executor import EXECUTORS, Executor, InlineExecutor, executor_for
 from coopt_core.task import Task
+from coopt_core.threads import free_cores
 
 if TYPE_CHECKING:
     import gymnasium as gym
     import torch
 
-    from coopt_core.batch import DesignBatchEnv, SerialDesignBatchEnv
+    from coopt_core.batch import BatchWorker, DesignBatchEnv
 
 
 class Simulator(abc.ABC):
@@ -42,7 +45,11 @@ class Simulator(abc.ABC):
     name: str = ""
 
     def check_compatible(self, space: DesignSpace, task: Task | None = None) -> None:
-        """Raise :class:`IncompatibleComponentsError` unless this simulator can run ``space`` (and ``task``)."""
+        """Raise :class:`IncompatibleComponentsError` unless this simulator can run ``space`` (and ``task``).
+
+        Checks the space's kind against :attr:`accepts` and the task against :attr:`tasks`, then
+        calls :meth:`_check_compatible`, where a simulator refuses what else it cannot simulate.
+        """
         if space.kind not in self.accepts:
             raise IncompatibleComponentsError(
                 f"Simulator '{self.name}' cannot simulate design space '{space.name}': it accepts "
@@ -56,6 +63,7 @@ class Simulator(abc.ABC):
                 f"Simulator '{self.name}' does not implement task '{task.name}'.{did_you_mean(task.name, self.tasks)} "
                 f"Its tasks: {', '.join(repr(t) for t in self.tasks)}."
             )
+        self._check_compatible(space, task)
 
     def export(self, space: DesignSpace, design: Design, directory: Path) -> list[Path]:
         """Write simulator-native files of a design (an MJCF or URDF model, a mesh) into ``directory``.
@@ -65,14 +73,54 @@ class Simulator(abc.ABC):
         """
         return self._export(space, space.validate(design), Path(directory))
 
+    def _check_compatible(self, space: DesignSpace, task: Task | None) -> None:
+        """Refuse a space of an accepted kind, or a task, that this simulator cannot run.
+
+        Raise :class:`~coopt_core.errors.IncompatibleComponentsError` naming what is missing (e.g. a
+        method the space lacks, a terrain the engine cannot model). The default accepts everything.
+        """
+
     def _export(self, space: DesignSpace, design: Design, directory: Path) -> list[Path]:
         return []
 
 
 class EpisodicSimulator(Simulator):
-    """A simulator that runs episodes of designs under a controller."""
+    """A simulator that runs episodes of designs under a controller.
+
+    Batches of many designs (:meth:`make_batch`) are cut into shards, each stepped by a
+    :class:`~coopt_core.batch.BatchWorker` on an executor. A simulator only has to build a
+    ``gymnasium.Env`` per design (:meth:`_make_env`); one whose engine steps many designs at once
+    supplies its own workers (:meth:`_batch_workers`).
+
+    Args:
+        executor: Where a batch's shards run: one of :attr:`executors` (``"inline"``: this process;
+            ``"process"``: one local process per shard).
+        workers: Shards of a batch (None: the cores free when the batch starts); 1 steps every design
+            in this process, whatever the executor. The numbers do not depend on either.
+
+    Attributes:
+        executors: The executor names this simulator offers.
+    """
 
     mode: ClassVar[str] = "episodic"
+    executors: ClassVar[tuple[str, ...]] = tuple(EXECUTORS)
+    executor: str = "inline"
+    workers: int | None = None
+
+    def __init__(self, executor: str = "inline", workers: int | None = None) -> None:
+        label = f"Simulator '{self.name or type(self).__name__}'"
+        if executor not in self.executors:
+            from coopt_core.errors import did_you_mean
+
+            options = ", ".join(f"'{e}'" for e in self.executors)
+            raise ConfigError(
+                f"{label}: unknown executor '{executor}' (sim.executor).{did_you_mean(executor, self.executors)} "
+                f"Options: {options}."
+            )
+        if workers is not None and (isinstance(workers, bool) or int(workers) < 1):
+            raise ConfigError(f"{label}: sim.workers must be >= 1 or null (the free cores); got {workers!r}.")
+        self.executor = executor
+        self.workers = None if workers is None else int(workers)
 
     def make_env(self, space: DesignSpace, design: Design, task: Task, seed: int | None = None) -> gym.Env:
         """Build a ``gymnasium.Env`` simulating ``design`` on ``task``.
@@ -91,8 +139,11 @@ class EpisodicSimulator(Simulator):
     ) -> DesignBatchEnv:
         """Build a batched environment stepping many (possibly different) designs at once.
 
-        The default steps one ``make_env`` per design in this process; simulators override
-        ``_make_batch`` with something faster (worker processes, native batched rollouts).
+        Args:
+            space: The designs' space.
+            designs: The designs, at least one.
+            task: The task.
+            seed: Seed of the envs and of the first reset.
         """
         self.check_compatible(space, task)
         designs = [space.validate(d) for d in designs]
@@ -100,54 +151,69 @@ class EpisodicSimulator(Simulator):
             raise ValueError("make_batch needs at least one design")
         return self._make_batch(space, designs, task, seed)
 
+    def padded_sizes(self, space: DesignSpace, task: Task) -> tuple[int, int] | None:
+        """Observation and action sizes that every batch of ``space`` on ``task`` fits in.
+
+        A trainer with one policy for every design pads each batch to these sizes
+        (:class:`~coopt_core.batch.PaddedBatchEnv`). None (the default) declares no bound: every
+        design of the space then has the default design's sizes.
+        """
+        return self._padded_sizes(space, task)
+
+    def batch_executor(self, n_designs: int) -> tuple[Executor, int]:
+        """The executor and number of shards of a batch of ``n_designs``."""
+        shards = max(1, min(self.workers if self.workers is not None else free_cores(), n_designs))
+        if shards == 1:
+            return InlineExecutor(), 1
+        if self.executor == "inline":
+            return InlineExecutor(), shards
+        return executor_for(self.executor), shards
+
     @abc.abstractmethod
     def _make_env(self, space: DesignSpace, design: Design, task: Task, seed: int | None) -> gym.Env: ...
 
     def _make_batch(
         self, space: DesignSpace, designs: list[Design], task: Task, seed: int | None
     ) -> DesignBatchEnv:
-        return self.serial_batch(0, len(designs), space, designs, task, seed)
+        """The sharded batch of :meth:`_batch_workers` on :meth:`batch_executor`."""
+        from coopt_core.batch import ShardedDesignBatchEnv, split
 
-    def serial_batch(self, start: int, stop: int, space: DesignSpace, designs: list[Design], task: Task,
-                     seed: int | None) -> SerialDesignBatchEnv:
-        """Designs ``start:stop`` of ``designs`` as envs stepped in this process.
+        executor, shards = self.batch_executor(len(designs))
+        slices = split(len(designs), shards)
+        workers = self._batch_workers(space, designs, task, seed, slices)
+        return ShardedDesignBatchEnv(designs, [space.features(d) for d in designs], workers, slices, executor, seed)
 
-        Env ``i`` (a global index) is built with seed ``seed + i``, so shards of a batch hold the
-        same envs as the whole batch.
+    def _batch_workers(self, space: DesignSpace, designs: list[Design], task: Task, seed: int | None,
+                       slices: list[slice]) -> list[Callable[[], BatchWorker]]:
+        """One picklable factory per shard, called where the shard runs.
+
+        The default steps the envs of :meth:`_make_env` (env ``i`` built with seed ``seed + i``)
+        one after the other (:class:`~coopt_core.batch.EnvWorker`).
         """
-        from coopt_core.batch import SerialDesignBatchEnv
+        return [_EnvWorkerFactory(self, space, designs[s], s.start, task, seed) for s in slices]
 
-        part = designs[start:stop]
-        return SerialDesignBatchEnv(
-            [self._make_env(space, d, task, None if seed is None else seed + start + i) for i, d in enumerate(part)],
-            designs=part,
-            features=[space.features(d) for d in part],
-            seed=None if seed is None else seed + start,
-        )
+    def _padded_sizes(self, space: DesignSpace, task: Task) -> tuple[int, int] | None:
+        return None
 
-    def process_batch(self, space: DesignSpace, designs: list[Design], task: Task, seed: int | None,
-                      workers: int | None) -> DesignBatchEnv:
-        """``designs`` cut into ``workers`` shards, each stepped in its own local process.
 
-        The numbers are those of the serial batch; for simulators whose envs are slow to step
-        (milliseconds), where a process per core pays for its pipe round trip.
+@dataclass
+class _EnvWorkerFactory:
+    """Builds the :class:`~coopt_core.batch.EnvWorker` of designs ``offset:offset + len(designs)``."""
 
-        Args:
-            space: The design space.
-            designs: Validated designs.
-            task: The task.
-            seed: Seed of the envs and of the first reset.
-            workers: Processes (None: the cores free now); 1 (or a single design) steps in this process.
-        """
-        from coopt_core.batch import ShardedDesignBatchEnv
-        from coopt_core.executor import ProcessExecutor
-        from coopt_core.threads import free_cores
+    simulator: EpisodicSimulator
+    space: DesignSpace
+    designs: list[Design]
+    offset: int
+    task: Task
+    seed: int | None
 
-        n = min(len(designs), free_cores() if workers is None else int(workers))
-        if n <= 1:
-            return self.serial_batch(0, len(designs), space, designs, task, seed)
-        return ShardedDesignBatchEnv(self.serial_batch, (space, designs, task, seed), designs,
-                                     [space.features(d) for d in designs], ProcessExecutor(), n, seed)
+    def __call__(self) -> BatchWorker:
+        from coopt_core.batch import EnvWorker
+
+        seed = self.seed
+        envs = [self.simulator._make_env(self.space, d, self.task, None if seed is None else seed + self.offset + i)
+                for i, d in enumerate(self.designs)]
+        return EnvWorker(envs, self.offset)
 
 
 class DifferentiableSimulator(Simulator):

@@ -21,5 +21,18 @@ class Task:
     def __init__(self, **params: Any) -> None:
         self.params = dict(params)
 
+    @property
+    def dt(self) -> float | None:
+        """Seconds per control step, where the task fixes it (videos play at ``1 / dt`` frames a
+        second); None (the default): the simulator decides."""
+        return None
+
+    @property
+    def batch_lifetime(self) -> int | None:
+        """Most control steps a trainer should step one batch before it builds a new one (e.g. so that
+        a task that draws new obstacles for every batch shows new ones regularly); None (the
+        default): a batch may live for the whole run."""
+        return None
+
     def __repr__(self) -> str:
         return f"Task({self.name!r}, {self.params!r})"

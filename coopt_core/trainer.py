@@ -10,7 +10,7 @@ from __future__ import annotations
 import abc
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
@@ -49,6 +49,9 @@ class ControllerTrainer(abc.ABC):
 
     name: str = ""
     controller: Controller
+    config_class: ClassVar[type | None] = None
+    """Optional dataclass of the trainer's parameters. Where set, its defaults are the only ones: the
+    registry stores them as the config node ``trainer/NAME_schema`` that the trainer's YAML extends."""
 
     def setup(self, ctx: RunContext) -> None:
         """Build the controller and optimizer for ``ctx``'s space, simulator and task."""

@@ -67,19 +67,23 @@ def test_unstable_state_ends_episode_flagged():
     assert res.terminated[0] and not res.truncated[0]
 
 
-def test_process_batch_steps_the_same_numbers_as_the_serial_batch(example_registry):
+def test_a_batch_in_processes_steps_the_same_numbers_as_in_this_process(example_registry):
     from coopt_pendulum_example.plugin import SwingUp
     from coopt_pendulum_example.simulator import PendulumSimulator
     from coopt_pendulum_example.space import PendulumArmSpace
 
     from coopt_core import ShardedDesignBatchEnv
+    from coopt_core.executor import InlineExecutor, ProcessExecutor
 
-    space, sim, task = PendulumArmSpace(), PendulumSimulator(), SwingUp(horizon=7)
+    space, sim, task = PendulumArmSpace(), PendulumSimulator(workers=1), SwingUp(horizon=7)
     space.name, sim.name, task.name = "pendulum_arm", "pendulum", "swing_up"
     designs = space.sample(5, np.random.default_rng(0))
     serial = sim.make_batch(space, designs, task, seed=3)
-    sharded = sim.process_batch(space, list(designs), task, seed=3, workers=2)
+    processes = PendulumSimulator(executor="process", workers=2)
+    processes.name = "pendulum"
+    sharded = processes.make_batch(space, list(designs), task, seed=3)
     assert isinstance(sharded, ShardedDesignBatchEnv) and [s.stop for s in sharded.slices] == [2, 5]
+    assert isinstance(serial.executor, InlineExecutor) and isinstance(sharded.executor, ProcessExecutor)
     try:
         assert np.array_equal(serial.obs_mask, sharded.obs_mask) and np.array_equal(serial.features, sharded.features)
         assert np.array_equal(serial.reset(), sharded.reset())
@@ -92,5 +96,6 @@ def test_process_batch_steps_the_same_numbers_as_the_serial_batch(example_regist
         assert np.array_equal(serial.reset(seed=11), sharded.reset(seed=11))
     finally:
         sharded.close()
-    single = sim.process_batch(space, list(designs[:1]), task, seed=3, workers=2)
-    assert not isinstance(single, ShardedDesignBatchEnv)  # one design: no process
+    single = processes.make_batch(space, list(designs[:1]), task, seed=3)
+    assert isinstance(single.executor, InlineExecutor)  # one design: no process
+    single.close()

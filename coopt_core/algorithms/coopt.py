@@ -112,9 +112,8 @@ class CoOptimization(Algorithm):
         if phase == "coopt" and finite.sum() >= 1:
             kept = [d for d, ok in zip(designs, finite) if ok]
             metrics.update(self.distribution.update(kept, returns[finite].tolist()))
-        hook = getattr(self.distribution, "on_env_steps", None)
-        if callable(hook) and phase == "coopt":
-            metrics.update(hook(self.env_steps) or {})
+        if phase == "coopt":
+            metrics.update(self.distribution.on_env_steps(self.env_steps))
         metrics["entropy"] = self.distribution.entropy()
         return metrics
 

@@ -165,7 +165,7 @@ class SequentialDesignSearch(Algorithm):
         self.current = None if state["current"] is None else space.from_json(state["current"])
         self.leaderboard.load_state_dict(state["leaderboard"])
         self.trainer.load_state_dict(state["trainer"])
-        self.best_trainer_state = state.get("best_trainer")  # absent in checkpoints before 2026-12-16
+        self.best_trainer_state = state.get("best_trainer")  # absent in checkpoints of older versions
 
     def result(self, ctx: RunContext) -> RunResult:
         top = self.leaderboard.top()
@@ -178,8 +178,8 @@ class SequentialDesignSearch(Algorithm):
         """Load the best design's own controller into the trainer; return that design."""
         if self.best_trainer_state is None:
             raise ConfigError(
-                f"This '{self.name}' run kept no controller of its best design (its checkpoint predates "
-                "2026-12-16 or no design scored); its best score is in summary.json."
+                f"This '{self.name}' run kept no controller of its best design (its checkpoint comes from an "
+                "older version of coopt, or no design scored); its best score is in summary.json."
             )
         self.trainer.load_controller_state(copy.deepcopy(self.best_trainer_state))
         return self.leaderboard.top()[0][0]

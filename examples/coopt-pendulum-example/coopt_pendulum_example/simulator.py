@@ -51,12 +51,16 @@ class PendulumSimulator(EpisodicSimulator):
     Args:
         max_torque: Torque limit (N m).
         dt: Time step (s).
+        executor: Where a batch's shards run (``"inline"`` or ``"process"``).
+        workers: Shards of a batch (None: the free cores).
     """
 
     accepts = ("pendulum",)
     tasks = ("swing_up",)
 
-    def __init__(self, max_torque: float = 2.0, dt: float = 0.05) -> None:
+    def __init__(self, max_torque: float = 2.0, dt: float = 0.05, executor: str = "inline",
+                 workers: int | None = 1) -> None:
+        super().__init__(executor=executor, workers=workers)
         self.max_torque, self.dt = max_torque, dt
 
     def _make_env(self, space: DesignSpace, design: np.ndarray, task: Task, seed: int | None) -> gym.Env:

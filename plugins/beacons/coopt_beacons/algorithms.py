@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
@@ -72,6 +72,8 @@ class EndToEnd(Algorithm):
         knn_ks: The k tried; the best is reported.
         knn_features: ``"log"`` or ``"raw"`` signal features for kNN.
     """
+
+    plotted_metrics: ClassVar[tuple[str, ...]] = ("loss", "rmse", "entropy", "expected_beacons", "dist_loss")
 
     progress_unit = "iterations"
 

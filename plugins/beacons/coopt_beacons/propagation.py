@@ -210,13 +210,14 @@ class RFPropagation(DifferentiableSimulator):
         }
 
     def _make_model(self, space: DesignSpace, task: Task) -> RFSignalModel:
-        plan = getattr(space, "plan", None)
-        channels = getattr(space, "channels", None)
-        if not isinstance(plan, FloorPlan) or channels is None:
+        from coopt_beacons.space import BeaconGridSpace
+
+        if not isinstance(space, BeaconGridSpace) or not isinstance(space.plan, FloorPlan):
             raise IncompatibleComponentsError(
-                f"Simulator 'rf_propagation' needs a beacon space with a floor plan; '{space.name}' has none."
+                f"Simulator 'rf_propagation' needs a beacon space with a floor plan (coopt_beacons.BeaconGridSpace); "
+                f"'{space.name}' is a {type(space).__name__}."
             )
-        return RFSignalModel(plan, int(channels), **self.params)
+        return RFSignalModel(space.plan, int(space.channels), **self.params)
 
 
 class LocalizationTask(Task):

@@ -83,14 +83,15 @@ class GrammarTransformerDistribution(DesignDistribution):
         baseline_decay: float = 0.0,
     ) -> None:
         super().__init__(space, lr=lr, baseline_decay=baseline_decay)
-        grammar = getattr(space, "grammar", None)
-        counter = getattr(space, "counter", None)
-        if grammar is None or counter is None:
+        from coopt_grammar.space import GrammarDesignSpace
+
+        if not isinstance(space, GrammarDesignSpace):
             raise IncompatibleComponentsError(
-                f"Design distribution 'grammar_transformer' needs a graph-grammar design space; "
-                f"'{space.name}' has no grammar."
+                f"Design distribution 'grammar_transformer' needs a graph-grammar design space "
+                f"(coopt_grammar.GrammarDesignSpace); '{space.name}' is a {type(space).__name__}."
             )
-        self.grammar, self.counter = grammar, counter
+        self.grammar, self.counter = space.grammar, space.counter
+        grammar, counter = self.grammar, self.counter
         self.weight_decay, self.epochs, self.clip = float(weight_decay), int(epochs), float(clip)
         self.ent_coef, self.max_grad_norm = float(ent_coef), float(max_grad_norm)
         self.sym_index = {s: i for i, s in enumerate(grammar.symbols)}

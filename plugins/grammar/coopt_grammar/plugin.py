@@ -5,8 +5,17 @@ from __future__ import annotations
 from coopt_core.hookspecs import hookimpl
 from coopt_grammar.space import ArticulatedGrammarSpace, GrammarDesignSpace, HexapodGrammarSpace, QuadrupedGrammarSpace
 
-RUN_DEFAULTS = {"sim": "mujoco", "algorithm": "coopt", "trainer": "nlimb_ppo", "distribution": "grammar_transformer",
-                "task": "nlimb_locomotion"}
+# PPO of the N-LIMB experiments (thesis table 4.1) on batches of mixed grammar designs padded to the
+# space's largest design: rollout length 128 and 4 epochs follow the table (the thesis's 2048
+# environments become the designs of a batch); no observation normalization (the same padded index
+# is a different joint in different designs).
+RUN_DEFAULTS = {
+    "sim": "mujoco", "algorithm": "coopt", "trainer": "ppo", "controller": "morphology_transformer",
+    "distribution": "grammar_transformer", "task": "nlimb_locomotion",
+    "trainer.n_steps": "'${by_budget:{smoke: 64, default: 128, paper: 128}}'",
+    "trainer.epochs": "'${by_budget:{smoke: 2, default: 4, paper: 4}}'",
+    "trainer.lr_max": "0.001", "trainer.target_kl": "0.04", "trainer.vf_coef": "3.7", "trainer.norm_obs": "false",
+}
 
 
 @hookimpl
@@ -34,20 +43,19 @@ def register_distributions(register):
 
 @hookimpl
 def register_controllers(register):
-    from coopt_grammar.transformer_policy import MorphologyTransformerPolicy
+    from coopt_grammar.transformer_policy import morphology_transformer_policy
 
-    register(MorphologyTransformerPolicy, name="morphology_transformer",
+    register(morphology_transformer_policy, name="morphology_transformer",
              description="N-LIMB actor-critic: one transformer token per rigid body, masked mixed morphologies.")
 
 
 @hookimpl
 def register_trainers(register):
-    try:
-        from coopt_grammar.trainer import NlimbPPOTrainer
-    except ImportError:  # coopt_rl (PPO) is not installed
-        return
-    register(NlimbPPOTrainer, name="nlimb_ppo",
-             description="PPO over grammar designs of any size: fixed padding + morphology-aware transformer.")
+    register(name="nlimb_ppo", retired=(
+        "it was merged into trainer 'ppo', which the grammar spaces use by default with controller "
+        "'morphology_transformer' and N-LIMB's PPO settings. Drop '+trainer=nlimb_ppo'; "
+        "its 'policy: mlp' is now '+controller=mlp controller.log_std_init=-0.5', and its transformer settings "
+        "(d_model, heads, layers, embed, transformer_hidden -> hidden, terrain_dim, dropout) are the controller's."))
 
 
 @hookimpl

@@ -304,3 +304,64 @@ class MorphologyTransformerPolicy(Controller):
         if not deterministic:
             mean = mean + self.log_std.exp() * torch.randn(mean.shape, generator=generator)
         return mean.clamp(-1.0, 1.0)
+
+
+def morphology_transformer_policy(obs_dim: int, act_dim: int, feat_dim: int, space: Any, task: Any,
+                                  generator: torch.Generator | None = None, d_model: int = 128, heads: int = 4,
+                                  layers: int = 1, embed: int = 64, hidden: int = 128,
+                                  terrain_dim: int | None = None, dropout: float = 0.0, torso_dim: int = 8,
+                                  max_tokens: int = 64,
+                                  log_std_init: float = -0.5) -> MorphologyTransformerPolicy:
+    """The ``morphology_transformer`` controller of an articulated grammar space (a
+    :class:`~coopt_core.controller.PolicyFactory`; the other arguments are those of
+    :class:`MorphologyTransformerPolicy`).
+
+    Args:
+        obs_dim: Padded observation size.
+        act_dim: Padded action size.
+        feat_dim: Design-feature size.
+        space: An articulated grammar space (its grammar and ``max_nodes`` rebuild designs from features).
+        task: The task: the transformer reads as many terrain samples as it observes.
+        generator: Source of the initial weights (one seed is drawn from it).
+        d_model: Transformer width.
+        heads: Attention heads.
+        layers: Self-attention layers.
+        embed: Width of each token embedding.
+        hidden: Width of the value and action decoders.
+        terrain_dim: Terrain samples; None: as many as the task observes (its height scan), else
+            it must equal that number.
+        dropout: Dropout after the positional encoding.
+        torso_dim: Torso observation entries.
+        max_tokens: Size of the positional table.
+        log_std_init: Initial action log-std.
+
+    Raises:
+        IncompatibleComponentsError: For a space that is not an articulated grammar space.
+        ConfigError: For a ``terrain_dim`` that contradicts the task.
+    """
+    from coopt_core.errors import ConfigError, IncompatibleComponentsError
+    from coopt_grammar.space import ArticulatedGrammarSpace
+
+    if not isinstance(space, ArticulatedGrammarSpace):
+        raise IncompatibleComponentsError(
+            f"Controller 'morphology_transformer' needs an articulated graph-grammar space (e.g. hexapod_grammar); "
+            f"'{getattr(space, 'name', space)}' is a {type(space).__name__}. Use '+controller=mlp' instead."
+        )
+    height_scan = bool(task.params.get("height_scan", False))
+    n_scan = len(task.scan_points) if height_scan else 0
+    if terrain_dim is not None and int(terrain_dim) != n_scan:
+        raise ConfigError(
+            f"Controller 'morphology_transformer': terrain_dim={terrain_dim} but the task observes {n_scan} terrain "
+            f"heights (task.height_scan={height_scan}). Leave controller.terrain_dim unset (null) to follow the task, "
+            f"or set it to {n_scan}."
+        )
+    src = space.grammar.source
+    builtin = "coopt_grammar/grammars/" in src or not src.endswith((".yaml", ".yml"))
+    seed = int(torch.randint(0, 2**31 - 1, (1,), generator=generator))
+    with torch.random.fork_rng(devices=[]):  # initial weights from the run's generator only
+        torch.manual_seed(seed)
+        return MorphologyTransformerPolicy(
+            space.grammar.name if builtin else src, obs_dim=obs_dim, act_dim=act_dim, feat_dim=feat_dim,
+            max_nodes=space.counter.max_nodes, d_model=d_model, heads=heads, layers=layers, embed=embed,
+            hidden=hidden, terrain_dim=n_scan, dropout=dropout, torso_dim=torso_dim, max_tokens=max_tokens,
+            log_std_init=log_std_init)

@@ -1,4 +1,4 @@
-"""The nlimb_ppo trainer: fixed padding over mixed designs, and an end-to-end smoke run."""
+"""PPO on grammar spaces: padding to the bound the simulator declares, the morphology transformer, a smoke run."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ pytest.importorskip("coopt_rl")
 pytest.importorskip("coopt_mujoco")
 
 
-def _mujoco_batch(space, designs):
+def _mujoco_and_task():
     from coopt_core.registry import Registry
 
     reg = Registry()
@@ -23,18 +23,21 @@ def _mujoco_batch(space, designs):
     sim.name = "mujoco"
     task = reg.components["task"]["locomotion"].factory(max_steps=50)
     task.name = "locomotion"
-    return sim.make_batch(space, designs, task, seed=0)
+    return sim, task
 
 
-def test_padded_batch_has_the_space_bounds():
+def test_padded_batch_has_the_bound_the_simulator_declares():
     from coopt_grammar.space import HexapodGrammarSpace
-    from coopt_grammar.trainer import PaddedBatchEnv
+
+    from coopt_core.batch import PaddedBatchEnv
 
     space = HexapodGrammarSpace()
     space.name = "hexapod_grammar"
-    obs_dim, act_dim = space.padded_sizes()
+    sim, task = _mujoco_and_task()
+    obs_dim, act_dim = sim.padded_sizes(space, task)
+    assert (obs_dim, act_dim) == space.padded_sizes()  # no height scan, no design features appended
     designs = space.sample(4, np.random.default_rng(0))
-    inner = _mujoco_batch(space, designs)
+    inner = sim.make_batch(space, designs, task, seed=0)
     env = PaddedBatchEnv(inner, obs_dim, act_dim)
     try:
         obs = env.reset(seed=0)
@@ -58,11 +61,12 @@ def test_coopt_run_smoke(tmp_path: Path):
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     run_dir = next(tmp_path.glob("runs/*/*quadruped_grammar"))
     summary = json.loads((run_dir / "summary.json").read_text())
-    assert summary["trainer"] == "nlimb_ppo" and summary["distribution"] == "grammar_transformer"
+    assert summary["trainer"] == "ppo" and summary["controller"] == "morphology_transformer"
+    assert summary["distribution"] == "grammar_transformer"
     from coopt_grammar.space import QuadrupedGrammarSpace
 
     QuadrupedGrammarSpace().validate(summary["best_design"])
-    assert (run_dir / "designs" / "best.xml").read_text().startswith("<mujoco")
+    assert (run_dir / "designs" / "best" / "robot.xml").read_text().startswith("<mujoco")
 
 
 def test_height_scan_reaches_the_transformer_on_gaps():
@@ -70,9 +74,9 @@ def test_height_scan_reaches_the_transformer_on_gaps():
     import torch
     from coopt_grammar.space import HexapodGrammarSpace
     from coopt_grammar.task import NlimbLocomotionTask
-    from coopt_grammar.trainer import PaddedBatchEnv
     from coopt_grammar.transformer_policy import MorphologyTransformerPolicy, build_layout
 
+    from coopt_core.batch import PaddedBatchEnv
     from coopt_core.registry import Registry
 
     task = NlimbLocomotionTask(terrain="gaps", max_steps=20, terrain_params={"seed": 1})
@@ -85,6 +89,7 @@ def test_height_scan_reaches_the_transformer_on_gaps():
     sim = Registry().components["sim"]["mujoco"].factory(executor="inline")
     sim.name = "mujoco"
     obs_dim = space.padded_sizes()[0] + 140
+    assert sim.padded_sizes(space, task) == (obs_dim, space.max_actuators())
     env = PaddedBatchEnv(sim.make_batch(space, designs, task, seed=0), obs_dim, space.max_actuators())
     try:
         obs = env.reset(seed=0)
@@ -107,18 +112,18 @@ def test_height_scan_reaches_the_transformer_on_gaps():
 def test_terrain_dim_that_contradicts_the_task_is_a_user_error(tmp_path: Path):
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     coopt = str(Path(sys.executable).with_name("coopt"))
-    cmd = [coopt, "run", "+space=quadruped_grammar", "+sim=mujoco", "budget=smoke", "trainer.terrain_dim=5"]
+    cmd = [coopt, "run", "+space=quadruped_grammar", "+sim=mujoco", "budget=smoke", "controller.terrain_dim=5"]
     proc = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=240)
     assert proc.returncode == 2, proc.stdout[-2000:] + proc.stderr[-2000:]
     assert "terrain_dim=5" in proc.stderr and "observes 0 terrain heights" in proc.stderr
     assert "Traceback" not in proc.stderr
 
 
-def test_plain_ppo_on_a_grammar_space_is_a_user_error_that_names_nlimb_ppo(tmp_path: Path):
+def test_a_config_naming_the_retired_nlimb_ppo_says_what_replaced_it(tmp_path: Path):
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     coopt = str(Path(sys.executable).with_name("coopt"))
-    cmd = [coopt, "run", "+space=quadruped_grammar", "+sim=mujoco", "trainer=ppo", "budget=smoke", "progress=false"]
+    cmd = [coopt, "run", "+space=quadruped_grammar", "+trainer=nlimb_ppo", "budget=smoke", "progress=false"]
     proc = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=240)
     assert proc.returncode == 2, proc.stdout[-2000:] + proc.stderr[-2000:]
-    assert "PPO needs one padded size" in proc.stderr and "trainer=nlimb_ppo" in proc.stderr
+    assert "merged into trainer 'ppo'" in proc.stderr and "+controller=mlp" in proc.stderr
     assert "Traceback" not in proc.stderr

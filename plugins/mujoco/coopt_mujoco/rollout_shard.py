@@ -133,7 +133,7 @@ class MujocoRolloutShard(MujocoShard):
 
     def __init__(self, nthread: int | None = None, render_size: tuple[int, int] = (320, 240)) -> None:
         if nthread is None:
-            from coopt_robot.executor import free_cores
+            from coopt_core.threads import free_cores
 
             nthread = free_cores()
         super().__init__(1, render_size)  # the jobs, not single robots, are shared among the threads

@@ -4,14 +4,18 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable
+from pathlib import Path
 from typing import ClassVar
 
-from coopt_robot.executor import Executor, InlineExecutor, free_cores
 from coopt_robot.locomotion import RigidShard
 from coopt_robot.simulator import RigidSimulator
 
+from coopt_core.design_space import Design, DesignSpace
+from coopt_core.executor import Executor, InlineExecutor
+from coopt_core.threads import free_cores
 from coopt_mujoco.rollout_shard import MujocoRolloutShard
 from coopt_mujoco.shard import MujocoShard
+from coopt_mujoco.still import save_still
 
 
 class MujocoSimulator(RigidSimulator):
@@ -42,12 +46,26 @@ class MujocoSimulator(RigidSimulator):
                  height: int = 240) -> None:
         super().__init__(workers=workers, executor=executor, width=width, height=height)
 
-    def make_executor(self, n_designs: int) -> tuple[Executor, int, Callable[[], RigidShard]]:
+    def _export(self, space: DesignSpace, design: Design, directory: Path) -> list[Path]:
+        """MJCF and URDF (see :class:`RigidSimulator`) and ``robot.png``, a still in the spawn pose."""
+        files = super()._export(space, design, directory)
+        try:
+            files.append(save_still(files[0].read_text(), directory / "robot.png"))
+        except Exception as exc:  # noqa: BLE001 - no OpenGL context: the model files still count
+            import warnings
+
+            warnings.warn(f"mujoco: could not render {directory / 'robot.png'} ({type(exc).__name__}: {exc}); "
+                          "set MUJOCO_GL=osmesa or egl", stacklevel=2)
+        return files
+
+    def batch_executor(self, n_designs: int) -> tuple[Executor, int]:
+        if self.executor in ("threads", "rollout"):  # one shard, its own threads
+            return InlineExecutor(), 1
+        return super().batch_executor(n_designs)
+
+    def shard_factory(self) -> Callable[[], RigidShard]:
         if self.executor in ("threads", "rollout"):
             threads = self.workers if self.workers is not None else free_cores()
             cls = MujocoShard if self.executor == "threads" else MujocoRolloutShard
-            return InlineExecutor(), 1, functools.partial(cls, nthread=threads)
-        return super().make_executor(n_designs)
-
-    def shard_factory(self) -> Callable[[], RigidShard]:
+            return functools.partial(cls, nthread=threads)
         return MujocoShard

@@ -350,13 +350,16 @@ def test_every_root_joint_runs_on_every_engine(root_joint) -> None:
     np.testing.assert_allclose(first[0], first[3], atol=1e-5)
 
 
-def test_export_writes_mjcf_and_urdf_that_load(tmp_path):
+def test_export_writes_mjcf_and_urdf_that_load_and_a_still(tmp_path):
+    import matplotlib.image
     import pybullet as pb
 
     space = HopperSpace()
     space.name = "hopper"
     files = MujocoSimulator().export(space, space.default(), tmp_path / "best")
-    assert [f.name for f in files] == ["robot.xml", "robot.urdf"]
+    assert [f.name for f in files] == ["robot.xml", "robot.urdf", "robot.png"]
+    still = matplotlib.image.imread(str(files[2]))
+    assert still.shape[:2] == (360, 480) and still[..., :3].std() > 0.01  # a picture, not a blank frame
     model = mujoco.MjModel.from_xml_path(str(files[0]))
     assert model.nu == 3  # the Hopper's three actuated joints
     client = pb.connect(pb.DIRECT)

@@ -26,6 +26,10 @@ def _hfield(batch) -> np.ndarray:
     return model.hfield_data.reshape(model.hfield_nrow[0], model.hfield_ncol[0]).copy()
 
 
+def _terrain(batch):
+    return batch.executor.workers[0].runner.terrain
+
+
 def _batch(task, seed):
     space = named(HopperSpace(), "hopper")
     sim = named(MujocoSimulator(executor="inline"), "mujoco")
@@ -40,9 +44,10 @@ def test_each_batch_of_a_resampling_task_has_its_own_gaps_and_the_model_holds_th
         try:
             h = _hfield(b)
             # MuJoCo stores heights normalised to the field's range: compare the gap pattern
-            assert np.array_equal(h.T < 0.5, b.terrain.heights < -1.0)
-            assert b.executor.workers[0].runner.terrain is b.terrain  # heights scanned = heights simulated
-            fields.setdefault(seed, []).append(b.terrain.heights)
+            # the heights the runner scans are the heights MuJoCo simulates
+            assert np.array_equal(h.T < 0.5, _terrain(b).heights < -1.0)
+            assert all(w.runner.terrain is _terrain(b) for w in b.executor.workers)
+            fields.setdefault(seed, []).append(_terrain(b).heights)
         finally:
             b.close()
     assert not np.array_equal(fields[0][0], fields[1][0])  # a new layout per batch seed
@@ -50,7 +55,7 @@ def test_each_batch_of_a_resampling_task_has_its_own_gaps_and_the_model_holds_th
     fixed = LocomotionTask(terrain="gaps", max_steps=20, terrain_params={"seed": 3})
     for seed in (0, 1):
         b = _batch(fixed, seed)
-        assert b.terrain is fixed.terrain_obj
+        assert _terrain(b) is fixed.terrain_obj
         b.close()
     flat = LocomotionTask(terrain="flat_field", resample_terrain=True)
     assert not flat.resamples_terrain and flat.terrain_for(5) is flat.terrain_obj
@@ -69,7 +74,7 @@ def test_trainer_starts_a_new_batch_once_per_episode_length_when_the_task_resamp
     for _ in range(4):  # 16 steps per design each: a new batch after every second call when resampling
         trainer.train(designs, 32)
         envs.append(trainer.env)
-        layouts.append(trainer.env.terrain.heights)
+        layouts.append(_terrain(trainer.env).heights)
     if resample:
         assert envs[0] is envs[1] and envs[1] is not envs[2] and envs[2] is envs[3]
         assert not np.array_equal(layouts[0], layouts[2])

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable
-from typing import Any
 
 from coopt_robot.locomotion import RigidShard
 from coopt_robot.simulator import RigidSimulator
@@ -40,7 +39,3 @@ class PybulletSimulator(RigidSimulator):
         from coopt_pybullet.shard import PybulletShard  # pybullet prints a banner on import: only when used
 
         return functools.partial(PybulletShard, armature=self.armature)
-
-    def describe(self) -> dict[str, Any]:
-        """Settings, for run records."""
-        return {**super().describe(), "armature": self.armature}

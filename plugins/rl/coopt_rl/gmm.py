@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 import torch
@@ -25,21 +25,31 @@ from coopt_core.distribution import DesignDistribution
 from coopt_core.errors import ConfigError, IncompatibleComponentsError
 
 
+@runtime_checkable
+class BoundedContinuousSpace(Protocol):
+    """A design space of continuous parameters in a box (e.g. :class:`~coopt_core.design_space.BoxDesignSpace`
+    and the Roboschool spaces): what ``gmm`` needs."""
+
+    low: np.ndarray
+    """Lower bounds, one per parameter."""
+    high: np.ndarray
+    """Upper bounds, one per parameter."""
+
+
 def box_bounds(space: DesignSpace) -> tuple[np.ndarray, np.ndarray]:
     """The ``low``/``high`` arrays of a bounded continuous space.
 
     Raises:
         IncompatibleComponentsError: If the space has no (or malformed) bounds.
     """
-    low, high = getattr(space, "low", None), getattr(space, "high", None)
-    if low is None or high is None:
+    if not isinstance(space, BoundedContinuousSpace):
         raise IncompatibleComponentsError(
             f"Design distribution 'gmm' needs a design space with 'low'/'high' bounds (a box of "
             f"continuous parameters); space '{space.name or type(space).__name__}' ({space.kind!r} designs) "
             f"has none. Use a distribution made for that space instead."
         )
-    low = np.asarray(low, dtype=np.float64).reshape(-1)
-    high = np.asarray(high, dtype=np.float64).reshape(-1)
+    low = np.asarray(space.low, dtype=np.float64).reshape(-1)
+    high = np.asarray(space.high, dtype=np.float64).reshape(-1)
     if low.shape != high.shape or not np.all(high > low):
         raise IncompatibleComponentsError(
             f"Design space '{space.name}' has malformed bounds for 'gmm': low={low}, high={high}."

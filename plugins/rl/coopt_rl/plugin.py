@@ -1,4 +1,5 @@
-"""coopt plugin entry point: the ``ppo`` trainer, the ``gmm`` distribution, ``cmaes`` and ``bayesopt``."""
+"""coopt plugin entry point: the ``ppo`` trainer, the ``mlp`` controller, the ``gmm`` distribution,
+``cmaes`` and ``bayesopt``."""
 
 from __future__ import annotations
 
@@ -7,10 +8,19 @@ from coopt_core.hookspecs import Register, hookimpl
 
 @hookimpl
 def register_trainers(register: Register) -> None:
-    from coopt_rl.trainer import PPOTrainer
+    from coopt_rl.trainer import DEFAULT_CONTROLLER, PPOTrainer
 
     register(PPOTrainer, name="ppo",
-             description="Design-conditioned PPO (GAE, clipped surrogate, KL-adaptive lr, normalization).")
+             description="Design-conditioned PPO (GAE, clipped surrogate, KL-adaptive lr, normalization).",
+             defaults={"controller": DEFAULT_CONTROLLER})
+
+
+@hookimpl
+def register_controllers(register: Register) -> None:
+    from coopt_rl.policy import mlp_policy
+
+    register(mlp_policy, name="mlp",
+             description="Design-conditioned Gaussian MLP actor-critic (normalized observations + design features).")
 
 
 @hookimpl

@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import torch
 from torch import nn
 
 from coopt_core.controller import Controller
+from coopt_core.errors import ConfigError
 from coopt_rl.normalizer import RunningMeanStd
 
 
@@ -102,3 +104,28 @@ class GaussianMLPPolicy(Controller):
         if not deterministic:
             mean = mean + self.log_std.exp() * torch.randn(mean.shape, generator=generator)
         return mean.clamp(-1.0, 1.0)
+
+
+def mlp_policy(obs_dim: int, act_dim: int, feat_dim: int, space: Any = None, task: Any = None,
+               generator: torch.Generator | None = None, hidden: Sequence[int] = (128, 128, 128),
+               log_std_init: float = 0.0) -> GaussianMLPPolicy:
+    """The ``mlp`` controller: a :class:`GaussianMLPPolicy` for any space (a trainer supplies the sizes, the space,
+    the task and the generator; see :class:`coopt_core.controller.PolicyFactory`).
+
+    Args:
+        obs_dim: Padded observation size.
+        act_dim: Padded action size.
+        feat_dim: Design-feature size.
+        space: The design space (unused: the MLP reads design features).
+        task: The task (unused).
+        generator: Source of the initial weights.
+        hidden: Hidden layer sizes of actor and critic (3 x 128 tanh in the thesis).
+        log_std_init: Initial action log-std (actions live in [-1, 1]).
+
+    Raises:
+        ConfigError: For an empty or non-positive ``hidden``.
+    """
+    if not hidden or any(int(h) < 1 for h in hidden):
+        raise ConfigError(f"controller.hidden must be a non-empty list of positive sizes; got {list(hidden)}.")
+    return GaussianMLPPolicy(obs_dim, act_dim, feat_dim, hidden=[int(h) for h in hidden],
+                             log_std_init=log_std_init, generator=generator)

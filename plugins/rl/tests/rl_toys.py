@@ -68,6 +68,7 @@ def make_ctx(tmp_path: Path, cfg: dict, seed: int = 0) -> RunContext:
 
     task = Task()
     task.name = "reach"
+    cfg = {"controller": SMALL_MLP, **cfg}
     return RunContext(
         cfg=OmegaConf.create(cfg), space=toy_space(), simulator=ToySim(), task=task, seed=seed,
         np_rng=np.random.default_rng(seed), torch_gen=torch.Generator().manual_seed(seed), run_dir=tmp_path,
@@ -76,5 +77,5 @@ def make_ctx(tmp_path: Path, cfg: dict, seed: int = 0) -> RunContext:
 
 
 # small and quiet (action std 0.6): on the toys the design signal should dominate the returns
-SMALL_PPO = {"name": "ppo", "n_steps": 20, "epochs": 4, "minibatches": 2, "hidden": [32, 32], "lr": 0.001,
-             "log_std_init": -0.5}
+SMALL_PPO = {"name": "ppo", "n_steps": 20, "epochs": 4, "minibatches": 2, "lr": 0.001}
+SMALL_MLP = {"name": "mlp", "hidden": [32, 32], "log_std_init": -0.5}

@@ -120,7 +120,7 @@ def test_trainer_evaluates_and_keeps_episodes_for_repeated_designs(tmp_path):
 
 def test_trainer_renders_a_video_where_the_batch_can_render(tmp_path):
     class FramedBatch(SerialDesignBatchEnv):
-        def render(self, index, width, height):
+        def _render(self, index, width, height):
             frame = np.zeros((height, width, 3), np.uint8)
             col = int((np.clip(self.envs[index].x, -2, 2) + 2) / 4 * (width - 1))
             frame[:, col] = 255
@@ -136,5 +136,5 @@ def test_trainer_renders_a_video_where_the_batch_can_render(tmp_path):
     trainer.setup(ctx)
     out = trainer.render(ctx.space.default(), str(tmp_path / "best"), seconds=1.0)
     assert out is not None and (tmp_path / "best.mp4").stat().st_size > 0
-    ctx.simulator = ToySim()  # no render method: nothing written
+    ctx.simulator = ToySim()  # its batches cannot render: nothing written
     assert trainer.render(ctx.space.default(), str(tmp_path / "none"), seconds=1.0) is None

@@ -13,7 +13,6 @@ from __future__ import annotations
 from typing import Any
 
 import gymnasium as gym
-from coopt_robot.locomotion import LocomotionTask
 from gymnasium.envs.registration import register, registry
 
 SPACES = {"Hopper": "hopper", "Walker": "walker", "Ant": "ant"}
@@ -22,25 +21,29 @@ SIMS = ("mujoco", "pybullet")
 
 def make_env(space: str, sim: str, design: Any = None, seed: int | None = None, render_mode: str | None = None,
              width: int = 320, height: int = 240, **task_params: Any) -> gym.Env:
-    """Build the env of one design (the entry point of every registered id)."""
-    from coopt_roboschool.spaces import AntSpace, HopperSpace, WalkerSpace
+    """Build the env of one design (the entry point of every registered id).
 
-    sp = {"hopper": HopperSpace, "walker": WalkerSpace, "ant": AntSpace}[space]()
-    sp.name = space
-    if sim == "mujoco":
-        from coopt_mujoco.simulator import MujocoSimulator as Sim
-    else:
-        from coopt_pybullet.simulator import PybulletSimulator as Sim  # type: ignore[assignment]
-    simulator = Sim(width=width, height=height)
-    simulator.name = sim
-    task = LocomotionTask(**task_params)
-    task.name = "locomotion"
+    The space, the simulator and the task come from the plugin registry, so an id works where its
+    simulator's plugin is installed (``pip install -e plugins/mujoco`` or ``plugins/pybullet``).
+
+    Raises:
+        UnknownComponentError: For a simulator that is not installed.
+        ConfigError: For a render mode other than None or ``"rgb_array"``.
+    """
+    from coopt_core.errors import ConfigError
+    from coopt_core.registry import get_registry
+
+    if render_mode not in (None, "rgb_array"):
+        raise ConfigError(f"coopt/{space}-{sim} envs render 'rgb_array' frames; got render_mode={render_mode!r}.")
+    registry = get_registry()
+    sp = registry.create("space", space)
+    simulator = registry.create("sim", sim, {"width": width, "height": height})
+    task = registry.create("task", "locomotion", task_params)
     if design is None:
         design = sp.default()
     elif isinstance(design, dict):
         design = sp.from_json(design)
-    env = simulator._make_env(sp, sp.validate(design), task, seed, render_mode=render_mode)
-    return env
+    return simulator.make_env(sp, design, task, seed)
 
 
 def register_envs() -> list[str]:

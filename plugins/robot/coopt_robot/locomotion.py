@@ -136,6 +136,11 @@ class LocomotionTask(Task):
         """Whether each batch draws its own obstacle layout (see ``resample_terrain``)."""
         return bool(self.params.get("resample_terrain")) and self.params["terrain"] in SEEDED_TERRAINS
 
+    @property
+    def batch_lifetime(self) -> int | None:
+        """One episode length (``max_steps``) where each batch draws its own obstacles, else None."""
+        return int(self.params["max_steps"]) if self.resamples_terrain else None
+
     def terrain_for(self, seed: int | None) -> Terrain:
         """The terrain of a batch started with ``seed``: a layout drawn from it when the task
         resamples its obstacles, else the task's one terrain."""

@@ -4,28 +4,30 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import gymnasium as gym
 import numpy as np
 
+from coopt_core.batch import BatchWorker
 from coopt_core.design_space import Design, DesignSpace
-from coopt_core.errors import ConfigError, IncompatibleComponentsError
+from coopt_core.errors import IncompatibleComponentsError
 from coopt_core.simulator import EpisodicSimulator
 from coopt_core.task import Task
-from coopt_robot.batch import RigidBatchEnv
-from coopt_robot.executor import Executor, InlineExecutor, ProcessExecutor, free_cores
+from coopt_robot.batch import RigidWorkerFactory
 from coopt_robot.gym_env import RigidLocomotionEnv
 from coopt_robot.locomotion import LocomotionTask, RigidShard
-from coopt_robot.spaces import KIND, robot_of
+from coopt_robot.spaces import KIND, BoundedArticulatedSpace, robot_of
 
 
 class RigidSimulator(EpisodicSimulator):
     """Simulates ``"articulated"`` designs on a :class:`~coopt_robot.locomotion.LocomotionTask`.
 
+    A batch's shards are :class:`~coopt_robot.batch.RigidWorker` s, each stepping its designs in one
+    engine shard (:meth:`shard_factory`).
+
     Args:
-        workers: Worker processes of a batch; None uses the cores that are free now (no processes
-            when that is 1).
+        workers: Shards of a batch (None: the cores that are free when it starts).
         executor: ``"process"`` (local worker processes), ``"inline"`` (this process), or an
             engine-specific one listed in :attr:`executors`.
         width: Rendered frame width.
@@ -33,27 +35,19 @@ class RigidSimulator(EpisodicSimulator):
     """
 
     accepts: ClassVar[tuple[str, ...]] = (KIND,)
-    executors: ClassVar[tuple[str, ...]] = ("process", "inline")
 
     def __init__(self, workers: int | None = None, executor: str = "process", width: int = 320,
                  height: int = 240) -> None:
-        if workers is not None and int(workers) < 1:
-            raise ConfigError(f"Simulator '{self.name}': workers must be >= 1 or null (auto); got {workers}.")
-        if executor not in self.executors:
-            from coopt_core.errors import did_you_mean
-
-            options = ", ".join(f"'{e}'" for e in self.executors)
-            raise ConfigError(
-                f"Simulator '{self.name or type(self).__name__}': unknown executor '{executor}'."
-                f"{did_you_mean(executor, self.executors)} Options: {options}."
-            )
-        self.workers = None if workers is None else int(workers)
-        self.executor = executor
+        super().__init__(executor=executor, workers=workers)
         self.width, self.height = int(width), int(height)
 
     def shard_factory(self) -> Callable[[], RigidShard]:
-        """A picklable callable that builds this engine's shard."""
+        """A picklable callable that builds this engine's shard for a batch."""
         raise NotImplementedError
+
+    def _check_compatible(self, space: DesignSpace, task: Task | None) -> None:
+        if task is not None:
+            self._task(task)
 
     def _task(self, task: Task) -> LocomotionTask:
         if not isinstance(task, LocomotionTask):
@@ -81,23 +75,26 @@ class RigidSimulator(EpisodicSimulator):
         return RigidLocomotionEnv(self.shard_factory(), robot_of(space, design), t, features=space.features(design),
                                   seed=seed, render_mode=render_mode, width=self.width, height=self.height)
 
-    def make_executor(self, n_designs: int) -> tuple[Executor, int, Callable[[], RigidShard]]:
-        """The executor, number of shards and shard factory for a batch of ``n_designs``."""
-        workers = self.workers if self.workers is not None else free_cores()
-        workers = max(1, min(workers, n_designs))
-        if self.executor == "inline":
-            return InlineExecutor(), workers, self.shard_factory()
-        if workers == 1:
-            return InlineExecutor(), 1, self.shard_factory()
-        return ProcessExecutor(), workers, self.shard_factory()
-
-    def _make_batch(self, space: DesignSpace, designs: list[Design], task: Task, seed: int | None) -> RigidBatchEnv:
+    def _batch_workers(self, space: DesignSpace, designs: list[Design], task: Task, seed: int | None,
+                       slices: list[slice]) -> list[Callable[[], BatchWorker]]:
         t = self._task(task)
         robots = [robot_of(space, d) for d in designs]
-        feats = np.stack([space.features(d) for d in designs])
-        executor, workers, factory = self.make_executor(len(designs))
-        return RigidBatchEnv(factory, designs, robots, feats, t, executor, workers, seed=seed)
+        feats = np.stack([space.features(d) for d in designs]).astype(np.float32) if t.append_design else None
+        # one seed per design, not per shard: the numbers do not depend on the number of shards
+        seeds = np.random.default_rng(seed).integers(0, 2**31 - 1, size=len(designs))
+        terrain = t.terrain_for(seed)
+        shared = None if terrain is t.terrain_obj else terrain  # the task's own terrain travels with the task
+        factory = self.shard_factory()
+        return [RigidWorkerFactory(factory, robots[s], t, None if feats is None else feats[s],
+                                   [int(v) for v in seeds[s]], shared, s.start) for s in slices]
 
-    def describe(self) -> dict[str, Any]:
-        """Settings, for run records."""
-        return {"workers": self.workers, "executor": self.executor}
+    def _padded_sizes(self, space: DesignSpace, task: Task) -> tuple[int, int] | None:
+        if not isinstance(space, BoundedArticulatedSpace):
+            return None
+        t = self._task(task)
+        obs_dim, act_dim = space.padded_sizes()
+        if t.height_scan:
+            obs_dim += len(t.scan_points)
+        if t.append_design:
+            obs_dim += space.feature_dim
+        return obs_dim, act_dim

@@ -1,7 +1,8 @@
 """How simulators get a robot out of an ``"articulated"`` design space.
 
 A design space of kind ``"articulated"`` implements ``to_robot(design) -> RobotDescription``
-(see :class:`ArticulatedSpace`); simulators call :func:`robot_of`. A design that already is a
+(see :class:`ArticulatedSpace`); simulators call :func:`robot_of`. A space with a bound on its designs'
+sizes also implements :class:`BoundedArticulatedSpace`. A design that already is a
 :class:`~coopt_robot.description.RobotDescription` is used as it is.
 """
 
@@ -27,6 +28,18 @@ class ArticulatedSpace(Protocol):
         ...
 
 
+@runtime_checkable
+class BoundedArticulatedSpace(Protocol):
+    """An articulated space whose designs' locomotion observations and actions have an upper bound
+    (e.g. a graph grammar's): the rigid simulators then declare padded sizes that every batch of it
+    fits (:meth:`~coopt_core.simulator.EpisodicSimulator.padded_sizes`), so one policy sees any mix of
+    designs. Spaces without a bound need every design to have the default design's sizes."""
+
+    def padded_sizes(self, torso_dim: int = 8) -> tuple[int, int]:
+        """Upper bounds ``(observation size, action size)`` of the torso, joint and foot observations."""
+        ...
+
+
 def robot_of(space: Any, design: Any) -> RobotDescription:
     """The validated robot description of ``design`` from ``space``.
 
@@ -35,10 +48,9 @@ def robot_of(space: Any, design: Any) -> RobotDescription:
     """
     if isinstance(design, RobotDescription):
         return design.validate()
-    to_robot = getattr(space, "to_robot", None)
-    if to_robot is None:
+    if not isinstance(space, ArticulatedSpace):
         raise IncompatibleComponentsError(
             f"Design space '{getattr(space, 'name', space)}' has kind '{KIND}' but no to_robot(design) method; "
             "articulated spaces must return a coopt_robot.RobotDescription from it."
         )
-    return to_robot(design).validate()
+    return space.to_robot(design).validate()

@@ -29,9 +29,8 @@ def sine_gait_distance(sim, design, task, phase_deg: float, amplitude: float = 4
         ``{"distance": cm, "unstable": bool, "trace": (T, 2) [time, forward cm] every 0.1 s}``.
     """
     model = sim.build_model(design, mode)
-    seconds = float(task.params.get("episode_seconds", 20.0)) if seconds is None else float(seconds)
-    angle = np.radians(float(task.params.get("forward_angle", 22.5)))
-    fwd = np.array([np.cos(angle), np.sin(angle)])
+    seconds = task.episode_seconds if seconds is None else float(seconds)
+    fwd = task.forward
     h = model.scene.params.dt
     steps = int(round(seconds / h))
     x0 = model.centre(0)[:2] @ fwd
@@ -80,7 +79,9 @@ class ExpertGait(Algorithm):
         self.results: list[dict[str, float]] = []
 
     def setup(self, ctx: RunContext) -> None:
-        if not hasattr(ctx.simulator, "build_model"):
+        from coopt_soft_fem.simulator import SoftFemSimulator
+
+        if not isinstance(ctx.simulator, SoftFemSimulator):
             raise IncompatibleComponentsError(
                 f"'expert_gait' needs the soft_fem simulator; got '{ctx.simulator.name}'.")
         self.design = ctx.space.default() if self.design_json is None else ctx.space.from_json(self.design_json)

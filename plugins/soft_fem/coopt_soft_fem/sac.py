@@ -265,11 +265,12 @@ class SACTrainer(ControllerTrainer):
 
     def render(self, design: Design, path: str, seconds: float = 20.0) -> str | None:
         """Frames (one per control period) of the deterministic policy on ``design`` plus its pressure commands."""
+        from coopt_soft_fem.env import CrawlerEnv
         from coopt_soft_fem.render import write_frames
 
         ctx = self.ctx
         env = ctx.simulator.make_env(ctx.space, design, ctx.task)
-        if not hasattr(env, "model"):
+        if not isinstance(env, CrawlerEnv):  # only the soft FEM's envs carry a mesh to draw
             return None
         obs, _ = env.reset()
         feats = ctx.space.features(design)[None]

@@ -8,7 +8,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from coopt_core.design_space import Design, DesignSpace
-from coopt_core.errors import ConfigError, did_you_mean
+from coopt_core.errors import ConfigError, IncompatibleComponentsError, did_you_mean
 from coopt_core.simulator import EpisodicSimulator
 from coopt_core.task import Task
 from coopt_soft_fem.env import CrawlerEnv, PressureMap
@@ -19,6 +19,7 @@ from coopt_soft_fem.fem.reduced import ReducedModel, check_row_precision
 from coopt_soft_fem.fem.robot import crawler_scene
 from coopt_soft_fem.fem.scene import SimParams
 from coopt_soft_fem.reduction.presets import get_preset
+from coopt_soft_fem.task import CrawlTask
 
 MODES = ("reduced", "full")
 
@@ -48,8 +49,9 @@ class SoftFemSimulator(EpisodicSimulator):
         row_precision: Reduced model's element-row precision: ``auto`` (single for reduced bases),
             ``single`` or ``double`` (see :class:`~coopt_soft_fem.fem.scene.SimParams`).
         leg: Leg geometry overrides (see :class:`~coopt_soft_fem.fem.mesh.LegGeometry`).
-        workers: Processes stepping a batch of designs (None: the cores free when the batch starts;
-            1: in this process). The numbers do not depend on it.
+        workers: Shards of a batch of designs (None: the cores free when the batch starts; 1: in this
+            process). The numbers do not depend on it.
+        executor: Where the shards run: ``"process"`` (one local process each) or ``"inline"``.
     """
 
     accepts: ClassVar[tuple[str, ...]] = ("soft_crawler",)
@@ -61,7 +63,7 @@ class SoftFemSimulator(EpisodicSimulator):
                  p_max: float = 90.0, rate: float = 150.0,
                  control_period: float = 1.0,
                  pressure_map: dict | None = None, tangent_every: int = 1, row_precision: str = "auto",
-                 leg: dict | None = None, workers: int | None = 1) -> None:
+                 leg: dict | None = None, workers: int | None = 1, executor: str = "process") -> None:
         if mode not in MODES:
             raise ConfigError(f"sim.mode '{mode}' is not a soft_fem mode.{did_you_mean(mode, MODES)} "
                               f"Valid options: {', '.join(repr(m) for m in MODES)}.")
@@ -93,9 +95,7 @@ class SoftFemSimulator(EpisodicSimulator):
                                 tangent_every=int(tangent_every),
                                 row_precision=row_precision)
         self.p_max, self.rate, self.control_period = float(p_max), float(rate), float(control_period)
-        if workers is not None and int(workers) < 1:
-            raise ConfigError(f"sim.workers must be >= 1 or null (the free cores); got {workers!r}.")
-        self.workers = None if workers is None else int(workers)
+        super().__init__(executor=executor, workers=workers)
         self._reductions = None
 
     def reductions(self):
@@ -116,16 +116,26 @@ class SoftFemSimulator(EpisodicSimulator):
         return ReducedModel(crawler_scene(design, self.geom, self.params, leg, dsk))
 
     def _make_env(self, space: DesignSpace, design: Design, task: Task, seed: int | None) -> CrawlerEnv:
-        angle = np.radians(float(task.params.get("forward_angle", 22.5)))
-        env = CrawlerEnv(self.build_model(design), np.array([np.cos(angle), np.sin(angle)]),
-                         float(task.params.get("episode_seconds", 20.0)), self.control_period, self.p_max,
-                         self.rate, self.pressure_map)
-        return env
+        crawl = self._crawl(task)
+        return CrawlerEnv(self.build_model(design), crawl.forward, crawl.episode_seconds, self.control_period,
+                          self.p_max, self.rate, self.pressure_map)
+
+    def _check_compatible(self, space: DesignSpace, task: Task | None) -> None:
+        if task is not None:
+            self._crawl(task)
+
+    def _crawl(self, task: Task) -> CrawlTask:
+        if not isinstance(task, CrawlTask):
+            raise IncompatibleComponentsError(
+                f"Simulator 'soft_fem' runs crawl tasks (coopt_soft_fem.CrawlTask); task '{task.name}' is a "
+                f"{type(task).__name__}."
+            )
+        return task
 
     def _make_batch(self, space: DesignSpace, designs: list[Design], task: Task, seed: int | None):
         if self.mode == "reduced":
             self.reductions()  # loaded once here, so that forked workers share it
-        return self.process_batch(space, designs, task, seed, self.workers)
+        return super()._make_batch(space, designs, task, seed)
 
     def with_params(self, **changes: Any) -> SoftFemSimulator:
         """A copy with some :class:`SimParams` fields changed (used by tests and benchmarks)."""

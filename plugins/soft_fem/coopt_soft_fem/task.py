@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from coopt_core.errors import ConfigError
 from coopt_core.task import Task
 
@@ -24,3 +26,9 @@ class CrawlTask(Task):
         super().__init__(episode_seconds=float(episode_seconds), forward_angle=float(forward_angle), **params)
         self.episode_seconds = float(episode_seconds)
         self.forward_angle = float(forward_angle)
+
+    @property
+    def forward(self) -> np.ndarray:
+        """Unit vector ``(2,)`` of the forward direction in the floor plane."""
+        angle = np.radians(self.forward_angle)
+        return np.array([np.cos(angle), np.sin(angle)])

@@ -361,7 +361,7 @@ def check_pressure_top(geom: LegGeometry, p_top: float, setting: str) -> None:
             f"elements above about {REFINED_LEG_TOP_KPA:g} sim kPa (held at 280 an element of a partition "
             "inverts after 1.4 s). Use a map whose real 90 kPa is at most that, e.g. "
             "sim.pressure_map={real: [10, 90], sim: [20.61, 240]} (the default map scaled by 240/343.5; "
-            "build_reductions --refine 2 --p-max 240), the one the shipped refined reduction is built for.")
+            "build_reductions --refine 2 --p-max 240), the one the documented refined reduction is built for.")
 
 SILICONE = Material(1160.0, 0.2)
 PAPER = Material(2320.0, 0.49)

@@ -40,7 +40,7 @@ def factorize(matrix):
     SuperLU in symmetric mode: minimum-degree ordering on ``A + A^T`` with diagonal pivots preferred
     (threshold 0.1, so a small diagonal still pivots). On these matrices it has about half the fill of
     SuperLU's default (COLAMD, unsymmetric) and factors 1.7-2.3x faster (2,094 to 11,220 unknowns;
-    bench/soft_fem/refined_mesh.py --stage cost), and the factorization is ~90% of a full-order step.
+    bench/soft_fem/diagnose.py cost), and the factorization is ~90% of a full-order step.
     """
     return splu(matrix, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1, options={"SymmetricMode": True})
 

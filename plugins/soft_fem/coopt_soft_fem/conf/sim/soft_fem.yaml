@@ -29,5 +29,7 @@ row_precision: auto
 # and run with sim.mode_tol=0.0001 sim.hyper_tol=0.0005 (869 elements a leg; within 1.4% of full order over
 # 20 s on all four test animations, 67-74x faster).
 leg: {}
-# Processes stepping a batch of designs (null: the free cores; one 20-s 6-leg episode costs ~3.5-6 s of CPU).
+# Shards of a batch of designs, one process each (null: the free cores; one 20-s 6-leg episode costs
+# ~3.5-6 s of CPU); sim.executor=inline steps them in this process.
+executor: process
 workers: "${by_budget:{smoke: 1, default: null, paper: null}}"

@@ -5,10 +5,10 @@ from __future__ import annotations
 import os
 
 import pytest
-from coopt_robot.batch import split
-from coopt_robot.executor import InlineExecutor, ProcessExecutor, free_cores, make_executor
 
+from coopt_core.batch import split
 from coopt_core.errors import ConfigError, CooptError
+from coopt_core.executor import InlineExecutor, ProcessExecutor, executor_for, free_cores
 
 
 class Counter:
@@ -21,6 +21,9 @@ class Counter:
 
     def fail(self) -> None:
         raise ValueError("boom")
+
+    def close(self) -> None:
+        self.value = -1
 
 
 class Broken:
@@ -70,6 +73,7 @@ def test_split_and_free_cores() -> None:
     assert len(split(3, 8)) == 3
     assert 1 <= free_cores() <= len(os.sched_getaffinity(0))
     with pytest.raises(CooptError, match="Did you mean 'process'"):
-        make_executor("proces")
+        executor_for("proces")
+    assert isinstance(executor_for("process"), ProcessExecutor)
     with pytest.raises(ConfigError):
         ProcessExecutor(start_method="teleport")

@@ -8,7 +8,7 @@ Entropy temperature is tuned toward ``-act_dim``; target networks are Polyak-ave
 from __future__ import annotations
 
 import copy
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -21,6 +21,8 @@ from coopt_core.errors import ConfigError
 from coopt_core.trainer import ControllerTrainer, TrainResult
 
 if TYPE_CHECKING:
+    import gymnasium as gym
+
     from coopt_core.run_context import RunContext
 
 
@@ -101,6 +103,11 @@ class Replay:
 class SACTrainer(ControllerTrainer):
     """SAC on batches of designs (one episode per design per :meth:`train` call in the thesis).
 
+    Randomness: exploration comes from the run's ``ctx.np_rng`` and ``ctx.torch_gen``; the initial
+    weights and the actions sampled inside the updates from the trainer's own generator, seeded
+    from ``ctx.torch_gen`` by :meth:`setup` and saved by :meth:`state_dict`. Torch's global
+    generator is left as it was.
+
     Args:
         hidden: Hidden sizes of policy and Q networks.
         buffer_size: Replay capacity.
@@ -139,10 +146,16 @@ class SACTrainer(ControllerTrainer):
         self.act_dim = int(np.prod(probe.action_space.shape))
         probe.close()
         self.in_dim = ctx.space.feature_dim + self.obs_dim
-        torch.manual_seed(int(torch.randint(0, 2**31 - 1, (1,), generator=ctx.torch_gen)))
-        self.controller = SACPolicy(self.in_dim, self.act_dim, self.hidden)
-        self.q1 = mlp(self.in_dim + self.act_dim, self.hidden, 1)
-        self.q2 = mlp(self.in_dim + self.act_dim, self.hidden, 1)
+        seed = int(torch.randint(0, 2**31 - 1, (1,), generator=ctx.torch_gen))
+        # torch.nn draws initial weights from the global generator: seed it inside a fork (restored on
+        # exit), and let the trainer's own generator go on from where the initialization left it
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(seed)
+            self.controller = SACPolicy(self.in_dim, self.act_dim, self.hidden)
+            self.q1 = mlp(self.in_dim + self.act_dim, self.hidden, 1)
+            self.q2 = mlp(self.in_dim + self.act_dim, self.hidden, 1)
+            self.gen = torch.Generator()
+            self.gen.set_state(torch.get_rng_state())
         self.q1_t, self.q2_t = copy.deepcopy(self.q1), copy.deepcopy(self.q2)
         self.log_alpha = torch.tensor(float(np.log(self.init_alpha)), requires_grad=True)
         self.pi_opt = torch.optim.Adam(self.controller.parameters(), lr=self.policy_lr)
@@ -156,11 +169,19 @@ class SACTrainer(ControllerTrainer):
     def _inputs(self, feats: np.ndarray, obs: np.ndarray) -> np.ndarray:
         return np.concatenate([feats, obs[:, : self.obs_dim]], axis=1).astype(np.float32)
 
+    def _act(self, feats: np.ndarray, obs: np.ndarray, deterministic: bool) -> np.ndarray:
+        """Policy actions in [-1, 1] for rows of design features and observations (sampled from ``ctx.torch_gen``)."""
+        x = torch.as_tensor(self._inputs(feats, obs))
+        with torch.no_grad():
+            if deterministic:
+                return self.controller(x, deterministic=True)[0].numpy()
+            return self.controller(x, generator=self.ctx.torch_gen)[0].numpy()
+
     def _update(self) -> dict[str, float]:
         s, a, r, s2, d = self.replay.sample(self.batch_size, self.ctx.np_rng)
         alpha = self.log_alpha.exp().detach()
         with torch.no_grad():
-            a2, logp2 = self.controller(s2)
+            a2, logp2 = self.controller(s2, generator=self.gen)
             sa2 = torch.cat([s2, a2], 1)
             q_t = torch.min(self.q1_t(sa2), self.q2_t(sa2)).squeeze(-1) - alpha * logp2
             y = r + self.gamma * (1 - d) * q_t
@@ -169,7 +190,7 @@ class SACTrainer(ControllerTrainer):
         self.q_opt.zero_grad()
         q_loss.backward()
         self.q_opt.step()
-        a_new, logp = self.controller(s)
+        a_new, logp = self.controller(s, generator=self.gen)
         sa_new = torch.cat([s, a_new], 1)
         q_new = torch.min(self.q1(sa_new), self.q2(sa_new)).squeeze(-1)
         pi_loss = (alpha * logp - q_new).mean()
@@ -203,8 +224,7 @@ class SACTrainer(ControllerTrainer):
             if self.total_steps < self.learning_starts:
                 act = self.ctx.np_rng.uniform(-1, 1, size=(n, self.act_dim)).astype(np.float32)
             else:
-                with torch.no_grad():
-                    act = self.controller(torch.as_tensor(s), generator=ctx.torch_gen)[0].numpy()
+                act = self._act(feats, obs, deterministic=False)
             res = batch.step(act)
             s2 = self._inputs(feats, res.final_obs)
             self.replay.add(s, act, res.reward, s2, res.terminated.astype(np.float32))
@@ -226,42 +246,49 @@ class SACTrainer(ControllerTrainer):
         metrics = {**metrics, "sac_updates": float(self.updates)}
         return TrainResult(rets, collected, episodes, metrics)
 
+    def _rollout(self, env: gym.Env, design: Design, obs: np.ndarray) -> Iterator[tuple[np.ndarray, float]]:
+        """The deterministic policy on ``env`` from ``obs`` to the episode's end.
+
+        Evaluation, :meth:`gait` and :meth:`render` all step episodes through this.
+
+        Args:
+            env: An environment of ``design`` (from ``ctx.simulator.make_env``), just reset.
+            design: The design, for the policy's design features.
+            obs: The observation of the reset.
+
+        Yields:
+            ``(command, reward)`` after each step; the command in the env's action bounds.
+        """
+        feats = self.ctx.space.features(design)[None]
+        low, high = env.action_space.low, env.action_space.high
+        done = False
+        while not done:
+            act = low + (self._act(feats, obs[None], deterministic=True)[0] + 1) * 0.5 * (high - low)
+            obs, r, term, trunc, _ = env.step(act)
+            done = term or trunc
+            yield act, r
+
     def _evaluate(self, design: Design, episodes: int, seed: int) -> float:
         ctx = self.ctx
         env = ctx.simulator.make_env(ctx.space, design, ctx.task, seed)
-        feats = ctx.space.features(design)[None]
-        low, high = env.action_space.low, env.action_space.high
         total = []
-        # The simulator and the deterministic policy are deterministic: one episode equals any other.
-        for _ in range(min(episodes, 1)):
-            obs, _ = env.reset(seed=seed)
-            ret, done = 0.0, False
-            while not done:
-                with torch.no_grad():
-                    a = self.controller(torch.as_tensor(self._inputs(feats, obs[None])), deterministic=True)[0]
-                act = low + (a.numpy()[0] + 1) * 0.5 * (high - low)
-                obs, r, term, trunc, _ = env.step(act)
-                ret += r
-                done = term or trunc
-            total.append(ret)
-        env.close()
+        try:
+            for i in range(max(1, episodes)):  # episode i resets with seed + i, as design i of a batch does
+                obs, _ = env.reset(seed=seed + i)
+                total.append(sum(r for _, r in self._rollout(env, design, obs)))
+        finally:
+            env.close()
         return float(np.mean(total))
 
     def gait(self, design: Design) -> np.ndarray:
         """The deterministic pressure commands (kPa) over one episode, ``(20, 3)``."""
         ctx = self.ctx
         env = ctx.simulator.make_env(ctx.space, design, ctx.task)
-        obs, _ = env.reset()
-        feats = ctx.space.features(design)[None]
-        out, done = [], False
-        while not done:
-            with torch.no_grad():
-                a = self.controller(torch.as_tensor(self._inputs(feats, obs[None])), deterministic=True)[0]
-            act = env.action_space.low + (a.numpy()[0] + 1) * 0.5 * (env.action_space.high - env.action_space.low)
-            out.append(act)
-            obs, _, term, trunc, _ = env.step(act)
-            done = term or trunc
-        return np.asarray(out)
+        try:
+            obs, _ = env.reset()
+            return np.asarray([act for act, _ in self._rollout(env, design, obs)])
+        finally:
+            env.close()
 
     def render(self, design: Design, path: str, seconds: float = 20.0) -> str | None:
         """Frames (one per control period) of the deterministic policy on ``design`` plus its pressure commands."""
@@ -271,22 +298,22 @@ class SACTrainer(ControllerTrainer):
         ctx = self.ctx
         env = ctx.simulator.make_env(ctx.space, design, ctx.task)
         if not isinstance(env, CrawlerEnv):  # only the soft FEM's envs carry a mesh to draw
+            env.close()
             return None
-        obs, _ = env.reset()
-        feats = ctx.space.features(design)[None]
-        model = env.model
-        parts = [(int(model.offsets[i]), int(model.offsets[i + 1])) for i in range(len(model.offsets) - 1)]
-        frames, times, cmds, done, ret = [model.positions().copy()], [0.0], [], False, 0.0
-        while not done and len(cmds) * env.sub_steps * env.dt < seconds:
-            with torch.no_grad():
-                a = self.controller(torch.as_tensor(self._inputs(feats, obs[None])), deterministic=True)[0]
-            act = env.action_space.low + (a.numpy()[0] + 1) * 0.5 * (env.action_space.high - env.action_space.low)
-            obs, r, term, trunc, _ = env.step(act)
-            ret += r
-            cmds.append(act)
-            frames.append(model.positions().copy())
-            times.append(model.time)
-            done = term or trunc
+        try:
+            obs, _ = env.reset()
+            model = env.model
+            parts = [(int(model.offsets[i]), int(model.offsets[i + 1])) for i in range(len(model.offsets) - 1)]
+            frames, times, cmds, ret = [model.positions().copy()], [0.0], [], 0.0
+            for act, r in self._rollout(env, design, obs) if seconds > 0 else ():
+                ret += r
+                cmds.append(act)
+                frames.append(model.positions().copy())
+                times.append(model.time)
+                if len(cmds) * env.sub_steps * env.dt >= seconds:
+                    break
+        finally:
+            env.close()
         write_frames(frames, times, parts, path, np.asarray(cmds), f"{list(design)}: {ret:.2f} cm")
         return path
 
@@ -296,7 +323,7 @@ class SACTrainer(ControllerTrainer):
                 "q1_t": self.q1_t.state_dict(), "q2_t": self.q2_t.state_dict(),
                 "log_alpha": self.log_alpha.detach().clone(), "pi_opt": self.pi_opt.state_dict(),
                 "q_opt": self.q_opt.state_dict(), "a_opt": self.a_opt.state_dict(), "replay": self.replay.state(),
-                "total_steps": self.total_steps, "updates": self.updates}
+                "total_steps": self.total_steps, "updates": self.updates, "generator": self.gen.get_state()}
 
     def controller_state(self) -> dict[str, Any]:
         return {"policy": self.controller.state_dict()}  # not the replay buffer
@@ -315,3 +342,5 @@ class SACTrainer(ControllerTrainer):
         self.a_opt.load_state_dict(state["a_opt"])
         self.replay.load(state["replay"])
         self.total_steps, self.updates = int(state["total_steps"]), int(state["updates"])
+        if "generator" in state:  # absent from checkpoints of versions that sampled from the global generator
+            self.gen.set_state(state["generator"])

@@ -19,7 +19,7 @@ def compose_run_config(overrides: Sequence[str], registry: Registry | None = Non
         overrides: Command-line overrides, e.g. ``["+space=pendulum_arm", "budget=smoke"]``.
         registry: The plugin registry.
     """
-    from coopt_core.cli import resolve_components
+    from coopt_core.resolution import resolve_components
 
     registry = registry or get_registry()
     hydra_support.install(registry)

@@ -35,20 +35,24 @@ class Simulator(abc.ABC):
     Attributes:
         accepts: The design kinds (see :attr:`DesignSpace.kind`) this simulator can simulate.
         tasks: Names of the tasks it implements; empty means any task.
+        task_type: The class its tasks must be instances of (e.g. a task class with typed
+            parameters the simulator reads); :class:`Task` accepts any.
         mode: ``"episodic"`` or ``"differentiable"``.
         name: The registered name (set by the registry).
     """
 
     accepts: ClassVar[tuple[str, ...]] = ()
     tasks: ClassVar[tuple[str, ...]] = ()
+    task_type: ClassVar[type[Task]] = Task
     mode: ClassVar[str] = ""
     name: str = ""
 
     def check_compatible(self, space: DesignSpace, task: Task | None = None) -> None:
         """Raise :class:`IncompatibleComponentsError` unless this simulator can run ``space`` (and ``task``).
 
-        Checks the space's kind against :attr:`accepts` and the task against :attr:`tasks`, then
-        calls :meth:`_check_compatible`, where a simulator refuses what else it cannot simulate.
+        Checks the space's kind against :attr:`accepts` and the task against :attr:`tasks` and
+        :attr:`task_type`, then calls :meth:`_check_compatible`, where a simulator refuses what else
+        it cannot simulate.
         """
         if space.kind not in self.accepts:
             raise IncompatibleComponentsError(
@@ -62,6 +66,12 @@ class Simulator(abc.ABC):
             raise IncompatibleComponentsError(
                 f"Simulator '{self.name}' does not implement task '{task.name}'.{did_you_mean(task.name, self.tasks)} "
                 f"Its tasks: {', '.join(repr(t) for t in self.tasks)}."
+            )
+        if task is not None and not isinstance(task, self.task_type):
+            kind = f"{self.task_type.__module__.split('.')[0]}.{self.task_type.__name__}"
+            raise IncompatibleComponentsError(
+                f"Simulator '{self.name}' runs tasks of type {kind} (and subclasses); task '{task.name}' is a "
+                f"{type(task).__name__}."
             )
         self._check_compatible(space, task)
 

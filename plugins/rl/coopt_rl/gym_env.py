@@ -12,6 +12,7 @@ import torch
 
 from coopt_core.batch import DesignBatchEnv, EpisodeRecord, SerialDesignBatchEnv
 from coopt_core.errors import ConfigError
+from coopt_core.registry import check_fields
 from coopt_rl.policy import GaussianMLPPolicy
 from coopt_rl.ppo import PPO, PPOConfig
 
@@ -95,9 +96,7 @@ def train_gym(
     """
     import time
 
-    unknown = sorted(set(ppo_kwargs) - set(PPOConfig.keys()))
-    if unknown:
-        raise ConfigError(f"Unknown PPO parameters {unknown}; valid: {', '.join(PPOConfig.keys())}.")
+    check_fields(PPOConfig, ppo_kwargs, "PPO")
     set_threads(threads)
     gen = torch.Generator().manual_seed(int(seed))
     env = GymBatchEnv(make_env, n_envs=n_envs, seed=seed)

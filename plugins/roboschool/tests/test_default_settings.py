@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from coopt_core.cli import resolve_components
 from coopt_core.config import compose_run_config
 from coopt_core.registry import get_registry
+from coopt_core.resolution import resolve_components
 
 
 def test_hopper_gives_its_default_trainer_the_tuned_kl_target():

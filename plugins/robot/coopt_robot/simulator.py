@@ -11,7 +11,6 @@ import numpy as np
 
 from coopt_core.batch import BatchWorker
 from coopt_core.design_space import Design, DesignSpace
-from coopt_core.errors import IncompatibleComponentsError
 from coopt_core.simulator import EpisodicSimulator
 from coopt_core.task import Task
 from coopt_robot.batch import RigidWorkerFactory
@@ -35,6 +34,7 @@ class RigidSimulator(EpisodicSimulator):
     """
 
     accepts: ClassVar[tuple[str, ...]] = (KIND,)
+    task_type: ClassVar[type[Task]] = LocomotionTask
 
     def __init__(self, workers: int | None = None, executor: str = "process", width: int = 320,
                  height: int = 240) -> None:
@@ -45,16 +45,9 @@ class RigidSimulator(EpisodicSimulator):
         """A picklable callable that builds this engine's shard for a batch."""
         raise NotImplementedError
 
-    def _check_compatible(self, space: DesignSpace, task: Task | None) -> None:
-        if task is not None:
-            self._task(task)
-
-    def _task(self, task: Task) -> LocomotionTask:
-        if not isinstance(task, LocomotionTask):
-            raise IncompatibleComponentsError(
-                f"Simulator '{self.name}' runs locomotion tasks (coopt_robot.LocomotionTask and subclasses); "
-                f"task '{task.name}' is a {type(task).__name__}."
-            )
+    @staticmethod
+    def _task(task: Task) -> LocomotionTask:
+        assert isinstance(task, LocomotionTask)  # check_compatible has refused any other task
         return task
 
     def _export(self, space: DesignSpace, design: Design, directory: Path) -> list[Path]:

@@ -8,7 +8,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from coopt_core.design_space import Design, DesignSpace
-from coopt_core.errors import ConfigError, IncompatibleComponentsError, did_you_mean
+from coopt_core.errors import ConfigError, did_you_mean
 from coopt_core.simulator import EpisodicSimulator
 from coopt_core.task import Task
 from coopt_soft_fem.env import CrawlerEnv, PressureMap
@@ -56,6 +56,7 @@ class SoftFemSimulator(EpisodicSimulator):
 
     accepts: ClassVar[tuple[str, ...]] = ("soft_crawler",)
     tasks: ClassVar[tuple[str, ...]] = ("crawl",)
+    task_type: ClassVar[type[Task]] = CrawlTask
 
     def __init__(self, mode: str = "reduced", mode_tol: float = 0.0032, hyper_tol: float = 0.001,
                  preset: str | None = None, dt: float = 0.01, rayleigh_mass: float = 0.1,
@@ -120,16 +121,9 @@ class SoftFemSimulator(EpisodicSimulator):
         return CrawlerEnv(self.build_model(design), crawl.forward, crawl.episode_seconds, self.control_period,
                           self.p_max, self.rate, self.pressure_map)
 
-    def _check_compatible(self, space: DesignSpace, task: Task | None) -> None:
-        if task is not None:
-            self._crawl(task)
-
-    def _crawl(self, task: Task) -> CrawlTask:
-        if not isinstance(task, CrawlTask):
-            raise IncompatibleComponentsError(
-                f"Simulator 'soft_fem' runs crawl tasks (coopt_soft_fem.CrawlTask); task '{task.name}' is a "
-                f"{type(task).__name__}."
-            )
+    @staticmethod
+    def _crawl(task: Task) -> CrawlTask:
+        assert isinstance(task, CrawlTask)  # check_compatible has refused any other task
         return task
 
     def _make_batch(self, space: DesignSpace, designs: list[Design], task: Task, seed: int | None):

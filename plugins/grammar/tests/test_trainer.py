@@ -52,11 +52,23 @@ def test_padded_batch_has_the_bound_the_simulator_declares():
         env.close()
 
 
-def test_coopt_run_smoke(tmp_path: Path):
+# Returns of the designs sampled in the two iterations of the smoke run below, as the trainer written
+# for grammar spaces alone gave them before it was merged into 'ppo': the merge changed no number.
+SMOKE_SAMPLED_RETURNS = [
+    [80.55644034542728, 18.915757987170895, -10.297412480719805, 27.357756890933803, 21.24049577129215,
+     29.241316090772376, 37.0413756578532, 41.60298779932592],
+    [40.48808469971473, 43.40220067092819, 74.46355959275388, 2.261488742092182, 31.10818844332667,
+     23.090804204885522, 21.394284010068784, 87.29335354852294],
+]
+
+
+def test_coopt_run_smoke_gives_the_returns_of_the_n_limb_trainer(tmp_path: Path):
     env = {**os.environ, "OMP_NUM_THREADS": "1", "MUJOCO_GL": os.environ.get("MUJOCO_GL", "osmesa")}
     coopt = str(Path(sys.executable).with_name("coopt"))
-    # a level plane instead of the default 50 m height field keeps the smoke run short
-    cmd = [coopt, "run", "+space=quadruped_grammar", "+sim=mujoco", "budget=smoke", "task.terrain=level"]
+    # a level plane instead of the default 50 m height field keeps the smoke run short; one thread
+    # and the inline executor make the numbers independent of the machine's free cores
+    cmd = [coopt, "run", "+space=quadruped_grammar", "+sim=mujoco", "budget=smoke", "task.terrain=level",
+           "threads=1", "sim.executor=inline", "progress=false"]
     proc = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=240)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     run_dir = next(tmp_path.glob("runs/*/*quadruped_grammar"))
@@ -67,6 +79,8 @@ def test_coopt_run_smoke(tmp_path: Path):
 
     QuadrupedGrammarSpace().validate(summary["best_design"])
     assert (run_dir / "designs" / "best" / "robot.xml").read_text().startswith("<mujoco")
+    rows = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
+    np.testing.assert_allclose([r["sampled_returns"] for r in rows], SMOKE_SAMPLED_RETURNS, rtol=1e-9)
 
 
 def test_height_scan_reaches_the_transformer_on_gaps():

@@ -1,5 +1,8 @@
 """The locomotion task and its reward, termination and observations, shared by every rigid engine.
 
+(One module of about 500 lines on purpose: the task's parameters, the engine shard interface and the
+runner's vectorised step math share one observation layout, which is easiest to check in one place.)
+
 Semantics follow Roboschool's walkers (PyBullet's ``pybullet_envs``): per control step
 
 - ``alive``: ``+alive_bonus`` while the torso is higher than the robot's ``AliveCriterion.min_height``

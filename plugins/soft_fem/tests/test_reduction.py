@@ -438,7 +438,7 @@ def test_friction_terms_match_their_definition():
     """The compiled friction terms and their BLAS twin give ``C = sum_n [x_n; y_n]^T H_n [x_n; y_n]`` and
     ``C qd + sum_n [x_n; y_n]^T g_n``, for viscous tangents (``H = c I``) and anisotropic ones (Newton's),
     padding rows (``H = 0``) contributing nothing, also for a part with no touching node."""
-    from coopt_soft_fem.fem.reduced import _friction_terms, _friction_terms_blas
+    from coopt_soft_fem.fem.reduced_kernels import _friction_terms, _friction_terms_blas
 
     rng = np.random.default_rng(3)
     P, k, m = 3, 5, 6
@@ -469,7 +469,7 @@ def test_friction_terms_match_their_definition():
 def test_floor_contact_blas_matches_the_compiled_version():
     """Both implementations of the stacked normal contact agree on every output, with padding nodes
     (infinite rest height) and padding modes, parts touching at different node counts, and none."""
-    from coopt_soft_fem.fem.reduced import _floor_contact, _floor_contact_blas
+    from coopt_soft_fem.fem.reduced_kernels import _floor_contact, _floor_contact_blas
 
     rng = np.random.default_rng(4)
     P, n, m, size = 3, 12, 5, 14
@@ -495,7 +495,7 @@ def test_arrow_solve_matches_dense_solve():
     complement is not positive definite) and its LAPACK path alone solve the assembled symmetric arrow
     system, with positive definite and indefinite leg blocks and an indefinite Schur complement; a
     singular leg block comes out non-finite."""
-    from coopt_soft_fem.fem.reduced import _arrow_solve, _arrow_solve_cholesky, _arrow_solve_lapack
+    from coopt_soft_fem.fem.reduced_kernels import _arrow_solve, _arrow_solve_cholesky, _arrow_solve_lapack
 
     rng = np.random.default_rng(1)
     G, m, md, r = 3, 7, 5, 2

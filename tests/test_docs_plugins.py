@@ -150,8 +150,8 @@ def _private_env(root: Path) -> dict[str, str]:
         (shims / name).chmod(0o755)
     env = {k: v for k, v in os.environ.items()
            if k not in ("PYTHONPATH", "COOPT_DISABLE_PLUGINS") and not k.startswith("PYTEST_")}
-    env.update(PATH=f"{shims}{os.pathsep}{env.get('PATH', '')}", PIP_NO_INDEX="1", PIP_DISABLE_PIP_VERSION_CHECK="1",
-               OMP_NUM_THREADS="1", MPLBACKEND="Agg", HYDRA_FULL_ERROR="1")
+    env.update(PATH=f"{shims}{os.pathsep}{env.get('PATH', '')}", PIP_NO_INDEX="1", PIP_NO_CACHE_DIR="1",
+               PIP_DISABLE_PIP_VERSION_CHECK="1", OMP_NUM_THREADS="1", MPLBACKEND="Agg", HYDRA_FULL_ERROR="1")
     return env
 
 

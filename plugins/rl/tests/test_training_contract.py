@@ -1,0 +1,87 @@
+"""The trainer and algorithm contracts of the core on ``ppo``, ``cmaes`` and ``bayesopt`` (toy problems)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pytest
+from omegaconf import DictConfig, OmegaConf
+from rl_toys import SMALL_MLP, SMALL_PPO, ToySim, make_ctx, toy_space
+
+from coopt_core.hookspecs import Register, hookimpl
+from coopt_core.registry import Registry
+from coopt_core.run_context import RunContext
+from coopt_core.testing import AlgorithmContract, ControllerTrainerContract
+
+
+class TestPPOTrainer(ControllerTrainerContract):
+    train_steps = 2 * 20  # one 20-step episode per design
+    timing_metrics = ("steps_per_s", "update_frac")
+
+    def make_context(self, run_dir: Path, seed: int) -> RunContext:
+        return make_ctx(run_dir, {"trainer": SMALL_PPO}, seed=seed)
+    same_designs_resume_gap = (
+        "keep_episodes continues the last batch's episodes when the designs repeat; a checkpoint cannot hold "
+        "them, so a resumed trainer starts new episodes (trainer.keep_episodes=false resumes exactly)"
+    )
+
+
+class TestPPOTrainerWithoutKeptEpisodes(TestPPOTrainer):
+    same_designs_resume_gap = None
+
+    def make_context(self, run_dir: Path, seed: int) -> RunContext:
+        return make_ctx(run_dir, {"trainer": {**SMALL_PPO, "keep_episodes": False}}, seed=seed)
+
+
+class ToyPlugin:
+    """Registers the toy space and simulator of ``rl_toys`` for runs through the runner."""
+
+    @hookimpl
+    def register_design_spaces(self, register: Register) -> None:
+        register(toy_space, name="toy_box")
+
+    @hookimpl
+    def register_simulators(self, register: Register) -> None:
+        register(ToySim, name="toy")
+
+
+def toy_run(algorithm: dict[str, Any]) -> DictConfig:
+    """A run config of ``algorithm`` with trainer ``ppo`` on the toy."""
+    return OmegaConf.create({
+        "seed": 0, "threads": 1, "progress": False, "checkpoint_every": 1, "keep_checkpoints": [], "top_k": 3,
+        "budget": {"name": "smoke"}, "space": {"name": "toy_box"}, "sim": {"name": "toy"},
+        "trainer": {**SMALL_PPO, "epochs": 1}, "controller": SMALL_MLP, "algorithm": algorithm,
+    })
+
+
+class ToyAlgorithmContract(AlgorithmContract):
+    module = ""
+
+    @pytest.fixture(scope="class")
+    def registry(self) -> Registry:
+        pytest.importorskip(self.module)  # the `baselines` extra
+        import coopt_rl.plugin
+
+        return Registry(plugins=[coopt_rl.plugin, ToyPlugin()], load_entry_points=False)
+
+
+# One iteration per design: ppo keeps a batch's unfinished episodes while the designs repeat, which
+# no checkpoint holds (see TestPPOTrainer.same_designs_resume_gap).
+SEARCH = {"total_steps": 4 * 80, "num_designs": 4, "steps_per_iter": 80, "envs": 2, "eval_episodes": 2}
+
+
+class TestCMAES(ToyAlgorithmContract):
+    module = "cma"
+    timing_metrics = TestPPOTrainer.timing_metrics
+
+    def make_config(self, registry: Registry, tmp_dir: Path) -> DictConfig:
+        return toy_run({"name": "cmaes", **SEARCH, "sigma0": 0.3, "popsize": 2})
+
+
+class TestBayesOpt(ToyAlgorithmContract):
+    module = "optuna"
+    timing_metrics = TestPPOTrainer.timing_metrics
+
+    def make_config(self, registry: Registry, tmp_dir: Path) -> DictConfig:
+        return toy_run({"name": "bayesopt", **SEARCH, "startup_trials": 2})

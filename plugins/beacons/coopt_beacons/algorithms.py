@@ -240,8 +240,7 @@ class EndToEnd(Algorithm):
         self.net.load_state_dict(state["net"])
         self.opt.load_state_dict(state["optimizer"])
         if self.dist is not None:
-            self.dist.load_state_dict(state["dist"])
-            self.dist.set_time(self.schedule_time())
+            self.dist.load_state_dict(state["dist"])  # with its schedule time, as saved
         self._hard_alloc = None
         self._evaluations = {}
 

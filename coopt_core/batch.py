@@ -237,7 +237,8 @@ class BatchWorker(abc.ABC):
 class EnvWorker(BatchWorker):
     """A shard of ``gymnasium.Env``, one per design, stepped one after the other.
 
-    Actions arrive in [-1, 1] and are rescaled to each env's Box bounds. An env whose ``info``
+    Actions arrive in [-1, 1] and are rescaled to each env's Box bounds (an env with another action
+    space is refused). An env whose ``info``
     contains ``unstable=True`` ends its episode flagged. Env ``j`` of a shard that starts at global
     index ``offset`` resets with seed ``seed + offset + j``, so a batch's numbers do not depend on how
     it is cut into shards.
@@ -254,17 +255,21 @@ class EnvWorker(BatchWorker):
         self._act_sizes = [int(np.prod(e.action_space.shape or ())) for e in self.envs]
         self._obs = np.zeros((len(self.envs), max(self._obs_sizes)), dtype=np.float32)
         # per-env action rescaling from [-1, 1] to the Box bounds, precomputed: step() is the hot loop
-        self._act_low: list[np.ndarray | None] = []
-        self._act_half_range: list[np.ndarray | None] = []
-        for env in self.envs:
+        self._act_low: list[np.ndarray] = []
+        self._act_half_range: list[np.ndarray] = []
+        for i, env in enumerate(self.envs):
             space = env.action_space
-            if isinstance(space, gym.spaces.Box):
-                low = np.asarray(space.low, dtype=np.float64).reshape(-1)
-                self._act_low.append(low)
-                self._act_half_range.append(0.5 * (np.asarray(space.high, dtype=np.float64).reshape(-1) - low))
-            else:
-                self._act_low.append(None)
-                self._act_half_range.append(None)
+            if not isinstance(space, gym.spaces.Box) or not space.is_bounded("both"):
+                from coopt_core.errors import IncompatibleComponentsError
+
+                raise IncompatibleComponentsError(
+                    f"A batch's envs take actions in [-1, 1], rescaled to their action space's bounds; env "
+                    f"{offset + i} ({type(env.unwrapped).__name__}) has the action space {space}. Give the env a "
+                    "gymnasium.spaces.Box with finite low and high."
+                )
+            low = np.asarray(space.low, dtype=np.float64).reshape(-1)
+            self._act_low.append(low)
+            self._act_half_range.append(0.5 * (np.asarray(space.high, dtype=np.float64).reshape(-1) - low))
 
     def _put(self, i: int, obs: Any) -> None:
         flat = np.asarray(obs, dtype=np.float32).reshape(-1)
@@ -293,10 +298,7 @@ class EnvWorker(BatchWorker):
         unstable = np.zeros(n, dtype=bool)
         clipped = np.clip(np.asarray(actions, dtype=np.float64), -1.0, 1.0)
         for i, env in enumerate(self.envs):
-            a = clipped[i, : self._act_sizes[i]]
-            low, half_range = self._act_low[i], self._act_half_range[i]
-            if low is not None and half_range is not None:
-                a = low + (a + 1.0) * half_range
+            a = self._act_low[i] + (clipped[i, : self._act_sizes[i]] + 1.0) * self._act_half_range[i]
             obs, r, term, trunc, info = env.step(a.reshape(env.action_space.shape))
             self._put(i, obs)
             reward[i] = float(r)

@@ -2,7 +2,7 @@
 
 Config groups come from plugin packages through one ``SearchPathPlugin`` of ours, registered in
 our own process only (no global ``hydra_plugins`` namespace scan). Components whose parameters are a
-dataclass get it as a config node ``GROUP/NAME_schema`` in Hydra's ``ConfigStore``, which their YAML extends.
+dataclass get it as a config node ``schema/GROUP/NAME`` in Hydra's ``ConfigStore``, which their YAML extends.
 """
 
 from __future__ import annotations

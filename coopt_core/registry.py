@@ -191,18 +191,19 @@ class Registry:
         return dirs
 
     def config_schemas(self) -> list[tuple[str, str, dict[str, Any]]]:
-        """``(group, name + "_schema", defaults)`` of every component with a dataclass ``config_class``.
+        """``("schema/" + group, name, defaults)`` of every component with a dataclass ``config_class``.
 
         A component whose parameters are a dataclass (e.g. ``ppo``'s :class:`~coopt_rl.trainer.PPOTrainerConfig`)
-        keeps its defaults there only; its YAML config extends this node (``defaults: [NAME_schema,
-        _self_]``) and sets only what differs, e.g. values that depend on the budget.
+        keeps its defaults there only; its YAML config extends this node (``defaults:
+        [/schema/GROUP/NAME@_here_, _self_]``) and sets only what differs, e.g. values that depend on
+        the budget. The nodes live outside the option groups, so sweeps over a group do not see them.
         """
         out = []
         for ctype, table in self.components.items():
             for name, comp in table.items():
                 config_class = getattr(comp.factory, "config_class", None)
                 if isinstance(config_class, type) and dataclasses.is_dataclass(config_class):
-                    out.append((ctype, f"{name}_schema", {"name": name, **dataclasses.asdict(config_class())}))
+                    out.append((f"schema/{ctype}", name, {"name": name, **dataclasses.asdict(config_class())}))
         return out
 
     def compatible_simulators(self, space_name: str) -> list[str]:

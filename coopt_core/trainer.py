@@ -51,7 +51,7 @@ class ControllerTrainer(abc.ABC):
     controller: Controller
     config_class: ClassVar[type | None] = None
     """Optional dataclass of the trainer's parameters. Where set, its defaults are the only ones: the
-    registry stores them as the config node ``trainer/NAME_schema`` that the trainer's YAML extends."""
+    registry stores them as the config node ``schema/trainer/NAME`` that the trainer's YAML extends."""
 
     def setup(self, ctx: RunContext) -> None:
         """Build the controller and optimizer for ``ctx``'s space, simulator and task."""

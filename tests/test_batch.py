@@ -1,5 +1,6 @@
 import gymnasium as gym
 import numpy as np
+import pytest
 
 from coopt_core import SerialDesignBatchEnv
 
@@ -99,3 +100,21 @@ def test_a_batch_in_processes_steps_the_same_numbers_as_in_this_process(example_
     single = processes.make_batch(space, list(designs[:1]), task, seed=3)
     assert isinstance(single.executor, InlineExecutor)  # one design: no process
     single.close()
+
+
+def test_an_env_without_a_bounded_box_action_space_is_refused():
+    import gymnasium as gym
+
+    from coopt_core.batch import EnvWorker
+    from coopt_core.errors import IncompatibleComponentsError
+
+    class Choice(gym.Env):
+        observation_space = gym.spaces.Box(-1.0, 1.0, (2,))
+        action_space = gym.spaces.Discrete(3)
+
+    class Unbounded(Choice):
+        action_space = gym.spaces.Box(-np.inf, np.inf, (1,))
+
+    for env in (Choice(), Unbounded()):
+        with pytest.raises(IncompatibleComponentsError, match="finite low and high"):
+            EnvWorker([env])

@@ -72,7 +72,7 @@ class PPOTrainer(ControllerTrainer):
     """
 
     config_class: ClassVar[type] = PPOTrainerConfig
-    """The trainer's parameters and their defaults (also its config schema, ``trainer/ppo_schema``)."""
+    """The trainer's parameters and their defaults (also its config schema, ``schema/trainer/ppo``)."""
 
     def __init__(self, **params: Any) -> None:
         check_fields(PPOTrainerConfig, params, "trainer 'ppo'", retired=RETIRED_PARAMETERS)

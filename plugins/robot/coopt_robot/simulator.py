@@ -11,12 +11,13 @@ import numpy as np
 
 from coopt_core.batch import BatchWorker
 from coopt_core.design_space import Design, DesignSpace
+from coopt_core.errors import IncompatibleComponentsError
 from coopt_core.simulator import EpisodicSimulator
 from coopt_core.task import Task
 from coopt_robot.batch import RigidWorkerFactory
 from coopt_robot.gym_env import RigidLocomotionEnv
 from coopt_robot.locomotion import LocomotionTask, RigidShard
-from coopt_robot.spaces import KIND, BoundedArticulatedSpace, robot_of
+from coopt_robot.spaces import KIND, ArticulatedSpace, BoundedArticulatedSpace, robot_of
 
 
 class RigidSimulator(EpisodicSimulator):
@@ -44,6 +45,13 @@ class RigidSimulator(EpisodicSimulator):
     def shard_factory(self) -> Callable[[], RigidShard]:
         """A picklable callable that builds this engine's shard for a batch."""
         raise NotImplementedError
+
+    def _check_compatible(self, space: DesignSpace, task: Task | None) -> None:
+        if not isinstance(space, ArticulatedSpace):
+            raise IncompatibleComponentsError(
+                f"Simulator '{self.name}' simulates articulated spaces whose designs compile to robots; space "
+                f"'{space.name}' ({type(space).__name__}) has no to_robot(design) (coopt_robot.ArticulatedSpace)."
+            )
 
     @staticmethod
     def _task(task: Task) -> LocomotionTask:

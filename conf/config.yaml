@@ -2,7 +2,7 @@
 # distribution, controller) are added with `+group=name`; plugins contribute their options.
 defaults:
   - budget: default
-  - override hydra/launcher: joblib
+  - override hydra/launcher: coopt_joblib
   - _self_
 
 seed: 0
@@ -17,6 +17,14 @@ keep_checkpoints: []
 top_k: 5
 # Show a progress bar on the terminal.
 progress: true
+# Where sim.executor=ray runs: address null = a local Ray started for the run and stopped after it;
+# 'auto' or 'ray://host:port' = an existing cluster. Each shard's actor reserves num_cpus; a lost
+# worker's shard is rebuilt and replayed (up to replay_limit steps since its batch's last reset).
+ray:
+  address: null
+  num_cpus: 1.0
+  replay_limit: 100000
+  rebuild_timeout_s: 60.0
 
 hydra:
   run:
@@ -29,8 +37,6 @@ hydra:
     chdir: false
   help:
     app_name: coopt run
-  launcher:
-    n_jobs: ${oc.env:COOPT_SWEEP_JOBS,2}
   job_logging:
     root:
       level: WARNING

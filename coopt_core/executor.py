@@ -49,6 +49,11 @@ class Executor(abc.ABC):
     def num_workers(self) -> int:
         """Number of workers."""
 
+    def default_workers(self) -> int:
+        """How many workers a batch gets when the simulator does not say (``workers: null``): the
+        cores free on this machine now; a cluster's executor counts the cluster's."""
+        return free_cores()
+
 
 class InlineExecutor(Executor):
     """Runs the workers in this process, one after the other (no parallelism, no IPC)."""
@@ -178,8 +183,16 @@ class ProcessExecutor(Executor):
             pass
 
 
-EXECUTORS: dict[str, Callable[[], Executor]] = {"inline": InlineExecutor, "process": ProcessExecutor}
-"""The executors every episodic simulator offers, by the name ``sim.executor`` gives."""
+def _ray_executor() -> Executor:
+    from coopt_core.ray_executor import RayExecutor  # Ray is an optional extra: imported when asked for
+
+    return RayExecutor()
+
+
+EXECUTORS: dict[str, Callable[[], Executor]] = {"inline": InlineExecutor, "process": ProcessExecutor,
+                                                "ray": _ray_executor}
+"""The executors every episodic simulator offers, by the name ``sim.executor`` gives (``ray``: one Ray
+actor per shard, :mod:`coopt_core.ray_executor`)."""
 
 
 def executor_for(name: str) -> Executor:

@@ -27,7 +27,7 @@ import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from coopt_core import hookspecs
+from coopt_core import hookspecs, ray_executor
 from coopt_core.algorithm import Algorithm, RunResult
 from coopt_core.checkpoint import (
     load_tensors,
@@ -123,6 +123,8 @@ class Run:
             # that a resumed or re-run copy of this config computes the same numbers.
             with open_dict(self.cfg):
                 self.cfg.threads = threads
+        if self.cfg.get("ray") is not None:  # where sim.executor=ray runs (nothing starts until a batch asks)
+            ray_executor.configure(**OmegaConf.to_container(self.cfg.ray, resolve=True))  # type: ignore[arg-type]
         ctx = build_context(self.cfg, self.run_dir, self.registry)
         algo = self.registry.create_from_config("algorithm", self.cfg.algorithm)
         algo.setup(ctx)
@@ -172,6 +174,7 @@ class Run:
                     save_tensors(self._kept(fraction), load_tensors(self.run_dir / CHECKPOINT))
         finally:
             bar.close()
+            ray_executor.shutdown()  # a local Ray started for this run; a cluster keeps running
         result = algo.result(ctx)
         self._finish(ctx, algo, result, iteration, time.perf_counter() - start)
         return result

@@ -20,7 +20,6 @@ from coopt_core.design_space import Design, DesignSpace
 from coopt_core.errors import ConfigError, IncompatibleComponentsError
 from coopt_core.executor import EXECUTORS, Executor, InlineExecutor, executor_for
 from coopt_core.task import Task
-from coopt_core.threads import free_cores
 
 if TYPE_CHECKING:
     import gymnasium as gym
@@ -171,13 +170,13 @@ class EpisodicSimulator(Simulator):
         return self._padded_sizes(space, task)
 
     def batch_executor(self, n_designs: int) -> tuple[Executor, int]:
-        """The executor and number of shards of a batch of ``n_designs``."""
-        shards = max(1, min(self.workers if self.workers is not None else free_cores(), n_designs))
-        if shards == 1:
+        """The executor and number of shards of a batch of ``n_designs`` (one shard: this process)."""
+        if self.workers == 1 or n_designs == 1:
             return InlineExecutor(), 1
-        if self.executor == "inline":
-            return InlineExecutor(), shards
-        return executor_for(self.executor), shards
+        executor = InlineExecutor() if self.executor == "inline" else executor_for(self.executor)
+        wanted = self.workers if self.workers is not None else executor.default_workers()
+        shards = max(1, min(wanted, n_designs))
+        return (executor, shards) if shards > 1 else (InlineExecutor(), 1)
 
     @abc.abstractmethod
     def _make_env(self, space: DesignSpace, design: Design, task: Task, seed: int | None) -> gym.Env: ...

@@ -23,5 +23,5 @@ plugins=()
 for p in plugins/*/; do
   [ -f "$p/pyproject.toml" ] && plugins+=(-e "${p%/}[test]")
 done
-.venv/bin/python -m pip install -q -e ".[test]" "${plugins[@]}" 2>&1 | grep -v -E "^(WARNING: Location|  )" || true
+.venv/bin/python -m pip install -q -e ".[test,cluster]" "${plugins[@]}" 2>&1 | grep -v -E "^(WARNING: Location|  )" || true
 .venv/bin/python -c "import coopt_core" # fail loudly if the install did not work

@@ -22,7 +22,7 @@ class MujocoSimulator(RigidSimulator):
     """Articulated robots in MuJoCo: one model per design built through ``MjSpec`` (about a millisecond),
     frames from MuJoCo's offscreen renderer (``MUJOCO_GL=osmesa`` or ``egl`` when headless).
 
-    Batches run with one of four executors, all but ``"process"`` in this process:
+    Batches run with one of five executors, ``"rollout"``, ``"threads"`` and ``"inline"`` in this process:
 
     - ``"rollout"`` (default): designs grouped by topology into jobs of ``mujoco.rollout`` calls, each
       control step run by ``workers`` threads sharing the jobs (``rollout`` releases the GIL; a design
@@ -30,17 +30,18 @@ class MujocoSimulator(RigidSimulator):
     - ``"threads"``: each design keeps its own ``MjData``, ``workers`` threads share ``mj_step`` calls
       (results identical to ``"inline"``);
     - ``"process"``: ``workers`` local processes, each stepping its share of designs;
+    - ``"ray"``: ``workers`` Ray actors, on this machine or a cluster (see :mod:`coopt_core.ray_executor`);
     - ``"inline"``: one Python loop of ``mj_step`` calls.
 
     Args:
-        workers: Threads or processes of a batch (None: the free cores).
-        executor: ``"rollout"``, ``"threads"``, ``"process"`` or ``"inline"``.
+        workers: Threads, processes or actors of a batch (None: the free cores).
+        executor: ``"rollout"``, ``"threads"``, ``"process"``, ``"ray"`` or ``"inline"``.
         width: Frame width.
         height: Frame height.
     """
 
     name = "mujoco"
-    executors: ClassVar[tuple[str, ...]] = ("rollout", "threads", "process", "inline")
+    executors: ClassVar[tuple[str, ...]] = ("rollout", "threads", "process", "inline", "ray")
 
     def __init__(self, workers: int | None = None, executor: str = "rollout", width: int = 320,
                  height: int = 240) -> None:

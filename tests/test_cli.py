@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 import signal
 import subprocess
 import sys
@@ -90,8 +91,14 @@ def test_resume_ends_where_uninterrupted_run_ends(cli, tmp_path):
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert not (cli.cwd / "killed" / "summary.json").exists(), "run finished before it could be killed"
-    res = cli("resume", str(cli.cwd / "killed"))
+    # as on another machine: the directory alone, moved, resumed from elsewhere
+    moved = tmp_path / "elsewhere" / "killed"
+    moved.parent.mkdir()
+    shutil.move(str(cli.cwd / "killed"), moved)
+    res = subprocess.run([sys.executable, "-m", "coopt_core", "resume", str(moved)], cwd=moved.parent,
+                         env=cli.env, capture_output=True, text=True, timeout=240)
     assert res.returncode == 0, res.stderr
+    shutil.move(str(moved), cli.cwd / "killed")
 
     def strip(run: str) -> list[dict]:
         recs = [json.loads(x) for x in (cli.cwd / run / "metrics.jsonl").read_text().splitlines()]

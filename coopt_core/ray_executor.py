@@ -8,7 +8,8 @@ actions and receives its observations, rewards and flags).
 Where Ray runs is set once per process with :func:`configure` (the runner does it from the run
 config's ``ray`` node): ``address`` None starts a local Ray for the run (:func:`shutdown` stops it
 after the run), ``"auto"`` or ``"ray://host:port"`` joins an existing cluster. Actors ask for
-``num_cpus`` each and are spread over the nodes.
+``num_cpus`` each and are spread over the nodes; a batch made while another holds the CPUs (an
+evaluation during training) shares them instead of waiting.
 
 Lost workers: a worker is deterministic given its factory and the calls it received, so the
 executor keeps each shard's calls since its last ``reset`` (at most ``replay_limit`` steps). When an
@@ -95,7 +96,8 @@ def ensure_started() -> Any:
     ray = _ray()
     if not ray.is_initialized():
         if _SETTINGS.address is None:
-            ray.init(include_dashboard=False, log_to_driver=False, configure_logging=False)
+            # "local": a new Ray of our own, never one another process left running on this machine
+            ray.init(address="local", include_dashboard=False, log_to_driver=False, configure_logging=False)
             _STARTED_LOCAL = True
         else:
             try:
@@ -142,9 +144,9 @@ class RayExecutor(Executor):
         """Shards rebuilt after a lost worker (for tests and run records)."""
 
     # -- actors --------------------------------------------------------------------------------
-    def _spawn(self, factory: Callable[[], BatchWorker]) -> Any:
-        cls = self.ray.remote(num_cpus=self.settings.num_cpus, scheduling_strategy="SPREAD",
-                              max_restarts=0)(_ShardActor)
+    def _spawn(self, factory: Callable[[], BatchWorker], num_cpus: float | None = None) -> Any:
+        cpus = self.settings.num_cpus if num_cpus is None else num_cpus
+        cls = self.ray.remote(num_cpus=cpus, scheduling_strategy="SPREAD", max_restarts=0)(_ShardActor)
         return cls.remote(factory)
 
     def _get(self, refs: list[Any]) -> list[Any]:
@@ -163,15 +165,23 @@ class RayExecutor(Executor):
         self.actors = [self._spawn(f) for f in self.factories]
         self.logs = [[] for _ in self.factories]
         refs = [a.call.remote("sizes", ()) for a in self.actors]
-        ready, _ = self.ray.wait(refs, num_returns=len(refs), timeout=self.settings.rebuild_timeout_s)
-        if len(ready) < len(refs):
-            cpus = self.ray.cluster_resources().get("CPU", 0.0)
-            self.close()
-            raise ConfigError(
-                f"The Ray cluster could not place {len(refs)} shard workers of {self.settings.num_cpus:g} CPU each "
-                f"within {self.settings.rebuild_timeout_s:g} s (it has {cpus:g} CPUs). Ask for fewer shards "
-                "(sim.workers=N, or null for as many as the cluster holds) or fewer CPUs each (ray.num_cpus)."
-            )
+        ready, pending = self.ray.wait(refs, num_returns=len(refs), timeout=min(5.0, self.settings.rebuild_timeout_s))
+        if pending:
+            cpus = float(self.ray.cluster_resources().get("CPU", 0.0))
+            if len(refs) * self.settings.num_cpus > cpus:
+                self.close()
+                raise ConfigError(
+                    f"The Ray cluster cannot place {len(refs)} shard workers of {self.settings.num_cpus:g} CPU each: "
+                    f"it has {cpus:g} CPUs. Ask for fewer shards (sim.workers=N, or null for as many as the cluster "
+                    "holds) or fewer CPUs each (ray.num_cpus)."
+                )
+            # The CPUs are taken by another batch of this run (e.g. an evaluation while training goes on):
+            # share them rather than wait for them.
+            for i, ref in enumerate(refs):
+                if ref in pending:
+                    self.ray.kill(self.actors[i])
+                    self.actors[i] = self._spawn(self.factories[i], num_cpus=0)
+                    refs[i] = self.actors[i].call.remote("sizes", ())
         self._get(refs)  # built, or the factory's error
 
     def _record(self, index: int, method: str, args: tuple) -> None:

@@ -10,6 +10,7 @@ import json
 import shutil
 import subprocess
 import sys
+import tempfile
 
 import pytest
 
@@ -50,11 +51,15 @@ def _private_network() -> bool:
 @pytest.mark.skipif(importlib.util.find_spec("hydra_plugins.hydra_ray_launcher") is None or not _private_network(),
                     reason="needs hydra-ray-launcher (pip install 'coopt-core[cluster]') and unshare -n (root)")
 def test_a_sweep_runs_on_the_ray_launcher_on_a_local_cluster(cli) -> None:
-    args = ["run", "-m", *SMOKE, "hydra/launcher=ray", "+hydra.launcher.ray.init.num_cpus=2",
-            "hydra.sweep.dir=sweep"]
+    args = ["run", "-m", *SMOKE, "hydra/launcher=ray", "hydra.launcher.ray.init.address=local",
+            "+hydra.launcher.ray.init.num_cpus=2", "hydra.sweep.dir=sweep"]
     cmd = ["unshare", "-n", "bash", "-c", 'ip link set lo up && exec "$0" "$@"', sys.executable, "-m",
            "coopt_core", *args]
-    env = {**cli.env, "RAY_USAGE_STATS_ENABLED": "0"}
-    res = subprocess.run(cmd, cwd=cli.cwd, env=env, capture_output=True, text=True, timeout=300)
+    ray_tmp = tempfile.mkdtemp(prefix="ray", dir="/tmp")  # a Ray of its own (short: socket paths are limited)
+    env = {**cli.env, "RAY_USAGE_STATS_ENABLED": "0", "RAY_TMPDIR": ray_tmp}
+    try:
+        res = subprocess.run(cmd, cwd=cli.cwd, env=env, capture_output=True, text=True, timeout=400)
+    finally:
+        shutil.rmtree(ray_tmp, ignore_errors=True)
     assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
     _check_sweep(cli, cli.cwd / "sweep")

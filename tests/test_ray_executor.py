@@ -10,6 +10,7 @@ import os
 import shutil
 import subprocess
 import sys
+import tempfile
 import textwrap
 
 import pytest
@@ -31,12 +32,18 @@ needs_ray = pytest.mark.skipif(not HAVE_RAY or not _private_network_available(),
                                       "(unshare -n, as root)")
 
 
-def run_isolated(script: str, timeout: float = 240) -> str:
-    """Run a Python script in a private network namespace; return its stdout (fail on a non-zero exit)."""
-    env = {**os.environ, "OMP_NUM_THREADS": "1", "RAY_DEDUP_LOGS": "0", "RAY_USAGE_STATS_ENABLED": "0"}
+def run_isolated(script: str, timeout: float = 400) -> str:
+    """Run a Python script in a private network namespace with a Ray temp dir of its own (Ray finds
+    clusters through files there); return its stdout (fail on a non-zero exit)."""
+    ray_tmp = tempfile.mkdtemp(prefix="ray", dir="/tmp")  # short: Ray's socket paths are length-limited
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "RAY_DEDUP_LOGS": "0", "RAY_USAGE_STATS_ENABLED": "0",
+           "RAY_TMPDIR": ray_tmp}
     cmd = ["unshare", "-n", "bash", "-c", f"ip link set lo up && exec {sys.executable} -c \"$0\"",
            textwrap.dedent(script)]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env)
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env)
+    finally:
+        shutil.rmtree(ray_tmp, ignore_errors=True)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     return proc.stdout
 
@@ -81,11 +88,16 @@ for executor, workers in (("process", 2), ("ray", 2)):
 import coopt_core.ray_executor as rx
 rx.configure(num_cpus=0.5)  # three shards on two CPUs
 assert same(inline, trace("ray", 3))
+rx.configure(num_cpus=1)
+sim = reg.create("sim", "mujoco", {"executor": "ray", "workers": 2})
+holding = sim.make_batch(space, designs, task, seed=3)  # holds both CPUs, as a training batch does
+assert same(inline, trace("ray", 2))  # a second batch (an evaluation) shares them
+holding.close()
 rx.configure(num_cpus=1, rebuild_timeout_s=3)
 try:
     trace("ray", 3)
 except Exception as exc:
-    assert "could not place 3 shard workers" in str(exc), exc
+    assert "cannot place 3 shard workers" in str(exc), exc
 else:
     raise AssertionError("three 1-CPU shards on two CPUs were placed")
 rx.shutdown()
@@ -133,7 +145,7 @@ else:
 ray.shutdown()
 cluster.shutdown()
 print("ok")
-""", timeout=300)
+""")
     assert "stopped:" in out and out.strip().endswith("ok")
 
 
@@ -169,5 +181,5 @@ for executor in ("process", "ray"):
     records[executor] = ([keep(r) for r in rows], json.load(open(run_dir + "/summary.json"))["best_score"])
 assert records["process"] == records["ray"], records
 print("ok")
-""", timeout=400)
+""", timeout=500)
     assert out.strip().endswith("ok")

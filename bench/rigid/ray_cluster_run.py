@@ -5,7 +5,8 @@ runs ``coopt run ... sim.executor=ray ray.address=<the cluster>`` as a subproces
 which nodes the shard actors ran and prints one JSON line (nodes, env-steps/s, best score). Ray must
 stay on loopback: run it in a private network namespace::
 
-    unshare -n bash -c "ip link set lo up; RAY_TMPDIR=$(mktemp -d /tmp/rayXXXX) .venv/bin/python bench/rigid/ray_cluster_run.py"
+    unshare -n bash -c "ip link set lo up; RAY_TMPDIR=$(mktemp -d /tmp/rayXXXX) \\
+        .venv/bin/python bench/rigid/ray_cluster_run.py"
 """
 
 from __future__ import annotations

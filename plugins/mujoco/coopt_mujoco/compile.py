@@ -115,16 +115,13 @@ def _add_terrain(spec: mujoco.MjSpec, terrain: Terrain, visual: bool) -> None:
         half = -terrain.slope / 2
         floor.quat = [math.cos(half), 0.0, math.sin(half), 0.0]
         return
-    assert terrain.heights is not None
-    h = terrain.heights
-    lo, hi = float(h.min()), float(h.max())
-    span = max(hi - lo, 1e-3)
+    elevation, lo, span = terrain.mujoco_hfield()
     lx, ly = terrain.extent
     hf = spec.add_hfield()
     hf.name = "terrain"
-    hf.nrow, hf.ncol = h.shape[1], h.shape[0]
+    hf.nrow, hf.ncol = elevation.shape
     hf.size = [lx / 2, ly / 2, span, 0.1]
-    hf.userdata = ((h - lo) / span).T.reshape(-1).astype(np.float32).tolist()
+    hf.userdata = elevation.reshape(-1).astype(np.float32).tolist()
     floor.type = mujoco.mjtGeom.mjGEOM_HFIELD
     floor.hfieldname = "terrain"
     cx, cy = terrain.center

@@ -142,19 +142,15 @@ def terrain_elements(world: ET.Element, asset: ET.Element, terrain: Terrain) -> 
         quat = (math.cos(half), 0.0, math.sin(half), 0.0)
         ET.SubElement(world, "geom", {**common, "type": "plane", "size": "0 0 0.05", "quat": _f(quat)})
         return
-    assert terrain.heights is not None
-    h = terrain.heights
-    lo, hi = float(h.min()), float(h.max())
-    span = max(hi - lo, 1e-3)
+    elevation, lo, span = terrain.mujoco_hfield()
     lx, ly = terrain.extent
-    nx, ny = h.shape
+    ny, nx = elevation.shape
     ET.SubElement(
         asset,
         "hfield",
         {"name": "terrain", "nrow": str(ny), "ncol": str(nx),
          "size": f"{lx / 2:.9g} {ly / 2:.9g} {span:.9g} 0.1",
-         # MuJoCo rows run along y, columns along x
-         "elevation": " ".join(f"{v:.6g}" for v in ((h - lo) / span).T.reshape(-1))},
+         "elevation": " ".join(f"{v:.6g}" for v in elevation.reshape(-1))},
     )
     cx, cy = terrain.center
     ET.SubElement(world, "geom", {**common, "type": "hfield", "hfield": "terrain", "pos": _f((cx, cy, lo))})

@@ -67,6 +67,15 @@ class Terrain:
         lx, ly = self.extent
         return self.origin[0] + lx / 2, self.origin[1] + ly / 2
 
+    def mujoco_hfield(self) -> tuple[np.ndarray, float, float]:
+        """The height field as MuJoCo stores it: elevations in [0, 1] ``(ny, nx)`` (rows along y),
+        the base height ``lo`` and the vertical ``span`` they scale to (at least 1 mm)."""
+        assert self.heights is not None
+        h = self.heights
+        lo = float(h.min())
+        span = max(float(h.max()) - lo, 1e-3)
+        return ((h - lo) / span).T, lo, span
+
     def nominal_height(self, x: np.ndarray | float, y: np.ndarray | float) -> np.ndarray:
         """Height of the nominal ground plane at ``(x, y)`` (vectorised)."""
         x = np.asarray(x, dtype=np.float64)

@@ -183,3 +183,39 @@ assert records["process"] == records["ray"], records
 print("ok")
 """, timeout=500)
     assert out.strip().endswith("ok")
+
+
+@needs_ray
+def test_ray_batches_of_pybullet_and_soft_fem_are_bit_identical_to_inline() -> None:
+    pytest.importorskip("coopt_pybullet")
+    pytest.importorskip("coopt_soft_fem")
+    out = run_isolated("""
+import numpy as np
+from coopt_core.registry import get_registry
+
+reg = get_registry()
+
+def same_on_ray(simname, simargs, spacename, taskname, taskargs, n, steps):
+    space = reg.create("space", spacename)
+    task = reg.create("task", taskname, taskargs)
+    designs = space.sample(n, np.random.default_rng(0))
+    traces = []
+    for executor, workers in (("inline", 1), ("ray", 2)):
+        sim = reg.create("sim", simname, {**simargs, "executor": executor, "workers": workers})
+        batch = sim.make_batch(space, designs, task, seed=3)
+        rng = np.random.default_rng(1)
+        obs, episodes = [batch.reset()], []
+        for _ in range(steps):
+            st = batch.step(rng.uniform(-1, 1, (n, batch.act_dim)))
+            obs += [st.obs, st.reward]
+            episodes += [(e.index, e.ret, e.length) for e in st.episodes]
+        batch.close()
+        traces.append((obs, episodes))
+    (a, ea), (b, eb) = traces
+    assert ea and ea == eb and all(np.array_equal(x, y) for x, y in zip(a, b)), simname
+
+same_on_ray("pybullet", {}, "hopper", "locomotion", {"max_steps": 30}, 4, 70)
+same_on_ray("soft_fem", {"control_period": 0.2}, "soft_crawler", "crawl", {"episode_seconds": 0.6}, 3, 7)
+print("ok")
+""")
+    assert out.strip().endswith("ok")

@@ -1,4 +1,8 @@
-"""Model-order reduction: POD, NNLS, ECSW, modular rotation, caching (tiny meshes only)."""
+"""Model-order reduction: POD, NNLS, ECSW, modular rotation, caching (tiny meshes only).
+
+One file for the reduction pipeline end to end (about 500 lines): its tests share the tiny meshes and
+their cached reductions.
+"""
 
 import numpy as np
 import pytest

@@ -24,6 +24,10 @@ element (``m`` modes; ``15 m`` where they come from edge differences, :func:`row
 single precision for reduced bases by default (``SimParams.row_precision``; the pressure tensor too,
 ``m^2 (m + 1) / 2`` floats): trivial for real reductions, large for :meth:`PartReduction.identity` of
 a big mesh.
+
+(About 600 lines on purpose: the element groups, the contact stack and the model share one layout of
+reduced coordinates, and each piece is only meaningful with the others; the compiled kernels, which
+are not, live in their own module.)
 """
 
 from __future__ import annotations

@@ -1,9 +1,14 @@
-"""``coopt compare``: aggregate finished runs (or whole sweeps) into one table and a plot."""
+"""``coopt compare``: aggregate finished runs (or whole sweeps) into one table and a plot.
+
+A run whose ``summary.json`` or ``config.yaml`` is damaged is named in a warning on stderr and left
+out; the others are compared.
+"""
 
 from __future__ import annotations
 
 import csv
 import math
+import sys
 import textwrap
 from collections.abc import Sequence
 from pathlib import Path
@@ -11,9 +16,9 @@ from typing import Any
 
 from omegaconf import OmegaConf
 
-from coopt_core.errors import CooptError
+from coopt_core.errors import ConfigError, CooptError
 from coopt_core.metrics import read_metrics
-from coopt_core.runner import read_summary
+from coopt_core.run_files import read_config, read_json
 
 IGNORED_KEYS = {"hydra", "progress", "threads"}
 """Top-level config keys that never separate groups of runs."""
@@ -51,8 +56,50 @@ def _config(run: Path) -> dict[str, Any]:
     path = run / "config.yaml"
     if not path.exists():
         return {}
-    data = OmegaConf.to_container(OmegaConf.load(path), resolve=False)
+    data = OmegaConf.to_container(read_config(path), resolve=False)
     return _flat(data) if isinstance(data, dict) else {}
+
+
+def _summary(run: Path) -> dict[str, Any]:
+    """A run's ``summary.json``, checked to be a mapping whose numbers are numbers."""
+    path = run / "summary.json"
+    data = read_json(path)
+    if not isinstance(data, dict):
+        raise ConfigError(f"'{path}' is not a run summary: it holds a {type(data).__name__}, not a mapping.")
+    for key in ("best_score", "wall_time_s"):
+        if key in data and not _is_number(data[key]):
+            raise ConfigError(f"'{path}' is not a valid run summary: {key} is {data[key]!r}, not a number.")
+    return data
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def warn(message: str) -> None:
+    """One warning line on stderr, in the CLI's style."""
+    print(f"coopt: warning: {message}", file=sys.stderr)
+
+
+def load_runs(runs: Sequence[Path]) -> dict[Path, tuple[dict[str, Any], dict[str, Any]]]:
+    """``{run: (summary, flat config)}`` of the runs whose files are readable; the others are named in
+    a warning and left out.
+
+    Raises:
+        CooptError: When no run is readable.
+    """
+    out: dict[Path, tuple[dict[str, Any], dict[str, Any]]] = {}
+    for run in runs:
+        try:
+            out[run] = (_summary(run), _config(run))
+        except CooptError as exc:
+            warn(f"skipping run '{run}': {exc}")
+    if not out:
+        raise CooptError(
+            f"None of the {len(runs)} runs found can be compared: their summary.json or config.yaml files are "
+            "damaged (see the warnings above). Re-run them, or give other directories."
+        )
+    return out
 
 
 def compare(dirs: Sequence[Path], out: Path | None = None) -> str:
@@ -66,8 +113,9 @@ def compare(dirs: Sequence[Path], out: Path | None = None) -> str:
     Returns:
         The markdown table.
     """
-    runs = find_runs(dirs)
-    configs = {r: _config(r) for r in runs}
+    loaded = load_runs(find_runs(dirs))
+    runs = list(loaded)
+    configs = {r: loaded[r][1] for r in runs}
     keys = sorted({k for c in configs.values() for k in c})
     varying = [k for k in keys if len({str(configs[r].get(k)) for r in runs}) > 1]
     groups: dict[tuple[str, ...], list[Path]] = {}
@@ -75,7 +123,7 @@ def compare(dirs: Sequence[Path], out: Path | None = None) -> str:
         groups.setdefault(tuple(str(configs[r].get(k)) for k in varying), []).append(r)
     rows = []
     for key, members in groups.items():
-        summaries = [read_summary(m) or {} for m in members]
+        summaries = [loaded[m][0] for m in members]
         scores = [float(s["best_score"]) for s in summaries if "best_score" in s]
         mean = sum(scores) / len(scores) if scores else float("nan")
         std = math.sqrt(sum((x - mean) ** 2 for x in scores) / len(scores)) if scores else float("nan")
@@ -93,12 +141,6 @@ def compare(dirs: Sequence[Path], out: Path | None = None) -> str:
     columns = list(dict.fromkeys(["space", "sim", "algorithm", *varying, "score", "mean", "std", "runs", "seeds",
                                   "wall_time_s"]))
     out = Path(out) if out is not None else Path(dirs[0])
-    out.mkdir(parents=True, exist_ok=True)
-    with open(out / "compare.csv", "w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(columns)
-        for row in rows:
-            writer.writerow([row.get(c) for c in columns])
 
     def fmt(v: Any) -> str:
         return f"{v:.4g}" if isinstance(v, float) else str(v)
@@ -106,8 +148,22 @@ def compare(dirs: Sequence[Path], out: Path | None = None) -> str:
     md = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
     md += ["| " + " | ".join(fmt(row.get(c)) for c in columns) + " |" for row in rows]
     table = "\n".join(md)
-    (out / "compare.md").write_text(table + "\n")
-    _plot(rows, varying, out / "compare.png")
+    target = out
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        target = out / "compare.csv"
+        with open(target, "w", newline="") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(columns)
+            for row in rows:
+                writer.writerow([row.get(c) for c in columns])
+        target = out / "compare.md"
+        target.write_text(table + "\n")
+        target = out / "compare.png"
+        _plot(rows, varying, target)
+    except OSError as exc:
+        raise CooptError(f"Cannot write '{target}': {exc.strerror or exc}. Choose another place with "
+                         "--out DIR.") from None
     return table
 
 
@@ -132,11 +188,17 @@ def _curves(members: list[Path]) -> list[tuple[str, list[float], list[float]]]:
     """``(metric, progress, values)`` of each run's training curve (``return_mean``, else ``loss``)."""
     out = []
     for member in members:
-        recs = list(read_metrics(member / "metrics.jsonl"))
+        try:
+            recs = [r for r in read_metrics(member / "metrics.jsonl") if isinstance(r, dict)]
+        except (OSError, UnicodeDecodeError) as exc:
+            warn(f"no training curve for '{member}': '{member / 'metrics.jsonl'}' cannot be read ({exc}).")
+            continue
         key = next((k for k in ("return_mean", "loss") if any(k in r for r in recs)), None)
-        if key is not None:
-            out.append((key, [r.get("progress", r["iteration"]) for r in recs if key in r],
-                        [r[key] for r in recs if key in r]))
+        if key is None:
+            continue
+        raw: list[tuple[Any, Any]] = [(r.get("progress", r.get("iteration")), r[key]) for r in recs if key in r]
+        points = [(float(x), float(y)) for x, y in raw if _is_number(x) and _is_number(y)]
+        out.append((key, [x for x, _ in points], [y for _, y in points]))
     return out
 
 

@@ -3,7 +3,14 @@
 Modelled on pluggy's host examples and simonw/llm: the core defines hooks; every plugin -- the
 built-in ones under ``plugins/`` exactly like third-party packages -- implements ``register_*`` hooks.
 A plugin that fails to import or whose hooks are malformed is reported by name and skipped; the
-others keep working. ``COOPT_DISABLE_PLUGINS=a,b`` skips chosen plugins.
+others keep working, and a run warns about it when it starts (:meth:`Registry.warn_broken`).
+``COOPT_DISABLE_PLUGINS=a,b`` skips chosen plugins.
+
+Two plugins registering the same component name: coopt does not guess which one is meant. The plugin
+loaded first keeps its other components; the later one is unregistered completely (its hooks, its
+components and its config directories) and reported as not loaded; and any use of the shared name
+(``coopt run``, ``coopt info``, :meth:`Registry.create`) is a :class:`PluginConflictError` naming
+both packages and how to choose one.
 """
 
 from __future__ import annotations
@@ -12,6 +19,7 @@ import dataclasses
 import importlib.metadata
 import inspect
 import os
+import sys
 import types
 import typing
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -68,6 +76,26 @@ class BrokenPlugin:
     reason: str
 
 
+@dataclass
+class Conflict:
+    """A component name registered by two plugins.
+
+    Attributes:
+        type: The component type.
+        name: The shared name.
+        plugins: The plugins registering it, in load order: the first keeps its other components, the
+            later ones are unregistered completely.
+    """
+
+    type: str
+    name: str
+    plugins: list[str]
+
+
+class PluginConflictError(CooptError):
+    """A component name that two installed plugins register; using it is refused until one is removed."""
+
+
 class Registry:
     """All components contributed by the installed plugins.
 
@@ -83,22 +111,32 @@ class Registry:
         self.components: dict[str, dict[str, Component]] = {t: {} for t in hookspecs.component_hooks()}
         self.retired: dict[str, dict[str, str]] = {t: {} for t in hookspecs.component_hooks()}
         self.broken: list[BrokenPlugin] = []
+        self.conflicts: dict[str, dict[str, Conflict]] = {t: {} for t in hookspecs.component_hooks()}
+        self.packages: dict[str, str] = {}
+        """The distribution (package) of each entry-point plugin, by plugin name."""
         self.disabled = {p.strip() for p in os.environ.get(DISABLE_ENV, "").split(",") if p.strip()}
+        self._warned = False
+        self._retired_by: dict[tuple[str, str], str] = {}
         self._builtin_plugins()
         if load_entry_points:
             self._load_entry_points()
         for plugin in plugins:
             self._register_plugin(plugin, getattr(plugin, "__name__", repr(plugin)))
         self._collect()
+        self._drop_conflicting()
 
     # -- loading ----------------------------------------------------------------------------
     def _builtin_plugins(self) -> None:
         from coopt_core import builtin_plugin
 
         self._register_plugin(builtin_plugin, "core")
+        self.packages["core"] = "coopt-core"
 
     def _load_entry_points(self) -> None:
         for ep in sorted(importlib.metadata.entry_points(group=hookspecs.PROJECT), key=lambda e: e.name):
+            dist = getattr(ep, "dist", None)
+            if dist is not None and ep.name not in self.packages:
+                self.packages[ep.name] = dist.name
             if ep.name in self.disabled:
                 self.pm.set_blocked(ep.name)
                 continue
@@ -141,31 +179,111 @@ class Registry:
                 if not name:
                     raise ValueError("register(retired=...) needs a name")
                 self.retired[ctype][name] = retired
+                self._retired_by[(ctype, name)] = plugin
                 return
             if factory is None:
                 raise ValueError("register() needs a factory")
             cname = name or getattr(factory, "name", "") or getattr(factory, "__name__", "")
             if not cname:
                 raise ValueError("register() needs a name")
-            if cname in self.components[ctype]:
-                other = self.components[ctype][cname].plugin
-                raise ValueError(f"{hookspecs.COMPONENT_LABELS[ctype]} '{cname}' is already registered by '{other}'")
+            known = self.components[ctype].get(cname)
+            clash = self.conflicts[ctype].get(cname)
+            if known is not None and known.plugin == plugin:
+                raise ValueError(f"{hookspecs.COMPONENT_LABELS[ctype]} '{cname}' is registered twice")
+            if clash is not None:  # a third plugin with the same name
+                clash.plugins.append(plugin)
+                return
+            if known is not None:
+                self.conflicts[ctype][cname] = Conflict(ctype, cname, [known.plugin, plugin])
+                return
             desc = description or (inspect.getdoc(factory) or "").split("\n")[0]
             self.components[ctype][cname] = Component(ctype, cname, factory, plugin, desc, dict(defaults or {}))
 
         before = {t: dict(c) for t, c in self.components.items()}
         retired_before = {t: dict(c) for t, c in self.retired.items()}
+        conflicts_before = {t: {n: dataclasses.replace(c, plugins=list(c.plugins)) for n, c in table.items()}
+                            for t, table in self.conflicts.items()}
         try:
             impl.function(register=register)
         except Exception as exc:
-            self.components, self.retired = before, retired_before
+            self.components, self.retired, self.conflicts = before, retired_before, conflicts_before
             self.broken.append(BrokenPlugin(plugin, f"{impl.function.__name__} failed: {type(exc).__name__}: {exc}"))
+
+    def _drop_conflicting(self) -> None:
+        """Unregister every plugin that registered a name an earlier plugin had registered."""
+        losers: dict[str, Conflict] = {}
+        for clashes in self.conflicts.values():
+            for conflict in clashes.values():
+                for plugin in conflict.plugins[1:]:
+                    losers.setdefault(plugin, conflict)
+        for plugin, conflict in losers.items():
+            for table in self.components.values():
+                for cname in [n for n, c in table.items() if c.plugin == plugin]:
+                    del table[cname]
+            for (ctype, cname), owner in self._retired_by.items():
+                if owner == plugin:
+                    self.retired[ctype].pop(cname, None)
+            if self.pm.get_plugin(plugin) is not None:
+                self.pm.unregister(name=plugin)
+            label = hookspecs.COMPONENT_LABELS[conflict.type]
+            first = conflict.plugins[0]
+            self.broken.append(BrokenPlugin(plugin, (
+                f"conflict: it registers the {label} '{conflict.name}', which plugin '{first}' "
+                f"(package {self.package_of(first)}) registers too")))
+
+    def package_of(self, plugin: str) -> str:
+        """The distribution a plugin comes from (its plugin name for one registered directly)."""
+        return self.packages.get(plugin, plugin)
+
+    def conflict_error(self, conflict: Conflict) -> PluginConflictError:
+        """The error for using a name that several plugins register, naming their packages."""
+        label = hookspecs.COMPONENT_LABELS[conflict.type]
+        plugins = conflict.plugins
+        named = ", ".join(f"'{self.package_of(p)}' (plugin '{p}')" for p in plugins[:-1])
+        named += f" and '{self.package_of(plugins[-1])}' (plugin '{plugins[-1]}')"
+        later = ", ".join(f"'{p}'" for p in plugins[1:])
+        choose = "; ".join(f"{DISABLE_ENV}={','.join(q for q in plugins if q != p)} keeps '{p}'" for p in plugins)
+        two = len(plugins) == 2
+        return PluginConflictError(
+            f"The {label} '{conflict.name}' is registered by {'two' if two else len(plugins)} installed packages, "
+            f"{named}, so coopt does not guess which one you mean, and {later} {'is' if two else 'are'} not "
+            f"loaded at all. {'Uninstall one of them' if two else 'Uninstall all but one of them'}, or choose "
+            f"one by disabling the {'other' if two else 'others'}: {choose}."
+        )
+
+    def broken_warning(self) -> str | None:
+        """The warning a run prints when it starts while installed plugins failed to load, or None."""
+        if not self.broken:
+            return None
+        listing = "; ".join(f"'{b.name}' ({b.reason})" for b in self.broken)
+        names = ",".join(sorted(self.disabled | {b.name for b in self.broken}))
+        many = len(self.broken) > 1
+        return (
+            f"coopt: warning: {'these plugins were' if many else 'a plugin was'} not loaded and "
+            f"{'their' if many else 'its'} components are unavailable: {listing}. 'coopt list' shows every "
+            f"plugin; fix or uninstall {'them' if many else 'it'}, or set {DISABLE_ENV}={names} to skip "
+            f"{'them' if many else 'it'} without this warning."
+        )
+
+    def warn_broken(self) -> None:
+        """Print :meth:`broken_warning` to stderr, once per registry."""
+        text = self.broken_warning()
+        if text and not self._warned:
+            print(text, file=sys.stderr)
+            self._warned = True
 
     # -- queries ----------------------------------------------------------------------------
     def get(self, ctype: str, name: str) -> Component:
-        """Look up a component by type and name, with a "Did you mean" error."""
+        """Look up a component by type and name, with a "Did you mean" error.
+
+        Raises:
+            UnknownComponentError: For a name no plugin registers.
+            PluginConflictError: For a name two plugins register.
+        """
         if ctype not in self.components:
             raise unknown_name("component type", ctype, self.components)
+        if name in self.conflicts[ctype]:
+            raise self.conflict_error(self.conflicts[ctype][name])
         table = self.components[ctype]
         if name not in table and name in self.retired[ctype]:
             raise ConfigError(
@@ -184,10 +302,12 @@ class Registry:
         return sorted(self.components[ctype])
 
     def config_dirs(self) -> list[str]:
-        """Hydra search-path entries contributed by plugins, in plugin order."""
+        """Hydra search-path entries contributed by plugins, in the order the plugins were loaded (the
+        order in which their component names win, so that a name's YAML comes from its own plugin)."""
         dirs: list[str] = []
-        for result in self.pm.hook.register_config_dirs():
-            dirs.extend(result or [])
+        for impl in self.pm.hook.register_config_dirs.get_hookimpls():
+            result = typing.cast("Iterable[str]", impl.function() or [])
+            dirs.extend(str(d) for d in result)
         return dirs
 
     def config_schemas(self) -> list[tuple[str, str, dict[str, Any]]]:

@@ -49,10 +49,15 @@ def resolve_components(overrides: list[str], registry: Registry) -> list[str]:
     Returns:
         The overrides to hand to Hydra.
 
+    Plugins that failed to load are named in a warning on stderr (once per registry,
+    :meth:`~coopt_core.registry.Registry.warn_broken`).
+
     Raises:
         UnknownComponentError: For a name no plugin registers.
         IncompatibleComponentsError: For a simulator that cannot simulate the space.
+        PluginConflictError: For a name that two installed plugins register.
     """
+    registry.warn_broken()
     chosen: dict[str, list[str]] = {}
     out: list[str] = []
     for o in overrides:

@@ -162,26 +162,29 @@ class RayExecutor(Executor):
 
     def start(self, factories: Sequence[Callable[[], BatchWorker]]) -> None:
         self.factories = list(factories)
-        self.actors = [self._spawn(f) for f in self.factories]
+        need = len(self.factories) * self.settings.num_cpus
+        total = float(self.ray.cluster_resources().get("CPU", 0.0))
+        if need > total:
+            raise ConfigError(
+                f"The Ray cluster cannot place {len(self.factories)} shard workers of {self.settings.num_cpus:g} CPU "
+                f"each: it has {total:g} CPUs. Ask for fewer shards (sim.workers=N, or null for as many as the "
+                "cluster holds) or fewer CPUs each (ray.num_cpus)."
+            )
+        # CPUs held by another batch of this run (an evaluation while training goes on) are shared
+        # rather than waited for
+        share = need > float(self.ray.available_resources().get("CPU", 0.0))
+        self.actors = [self._spawn(f, num_cpus=0 if share else None) for f in self.factories]
         self.logs = [[] for _ in self.factories]
         refs = [a.call.remote("sizes", ()) for a in self.actors]
-        ready, pending = self.ray.wait(refs, num_returns=len(refs), timeout=min(5.0, self.settings.rebuild_timeout_s))
+        ready, pending = self.ray.wait(refs, num_returns=len(refs), timeout=self.settings.rebuild_timeout_s)
         if pending:
-            cpus = float(self.ray.cluster_resources().get("CPU", 0.0))
-            if len(refs) * self.settings.num_cpus > cpus:
-                self.close()
-                raise ConfigError(
-                    f"The Ray cluster cannot place {len(refs)} shard workers of {self.settings.num_cpus:g} CPU each: "
-                    f"it has {cpus:g} CPUs. Ask for fewer shards (sim.workers=N, or null for as many as the cluster "
-                    "holds) or fewer CPUs each (ray.num_cpus)."
-                )
-            # The CPUs are taken by another batch of this run (e.g. an evaluation while training goes on):
-            # share them rather than wait for them.
-            for i, ref in enumerate(refs):
-                if ref in pending:
-                    self.ray.kill(self.actors[i])
-                    self.actors[i] = self._spawn(self.factories[i], num_cpus=0)
-                    refs[i] = self.actors[i].call.remote("sizes", ())
+            self.close()
+            raise WorkerLostError(
+                f"{len(pending)} of {len(refs)} shard workers did not start on the Ray cluster within "
+                f"ray.rebuild_timeout_s={self.settings.rebuild_timeout_s:g} s. The run stopped after its last "
+                "checkpoint; check the cluster ('ray status') and continue it with 'coopt resume RUN_DIR' (or raise "
+                "ray.rebuild_timeout_s)."
+            )
         self._get(refs)  # built, or the factory's error
 
     def _record(self, index: int, method: str, args: tuple) -> None:

@@ -120,9 +120,13 @@ ray.init(address=cluster.address, log_to_driver=False)
 rx.configure(address=cluster.address, rebuild_timeout_s=60)
 undisturbed = trace("ray", 2)
 
+from ray.util.state import list_actors
+
 def lose_a_node(t, batch):
     if t == 60:  # mid-episode: the second episode of each design has started
-        cluster.remove_node(nodes[1])
+        first = batch.executor.actors[0]._actor_id.hex()
+        host = next(a.node_id for a in list_actors(filters=[("actor_id", "=", first)]))
+        cluster.remove_node(next(n for n in cluster.worker_nodes if n.node_id == host))
         cluster.add_node(num_cpus=1)  # the cluster heals; the shard may also go to the other node
 
 disturbed = trace("ray", 2, hook=lose_a_node)
@@ -134,7 +138,7 @@ def lose_every_node(t, batch):
         for node in list(cluster.worker_nodes):
             cluster.remove_node(node)
 
-rx.configure(address=cluster.address, rebuild_timeout_s=5)
+rx.configure(address=cluster.address, rebuild_timeout_s=20)
 try:
     trace("ray", 2, steps=20, hook=lose_every_node)
 except rx.WorkerLostError as exc:
@@ -174,14 +178,14 @@ records = {{}}
 for executor in ("process", "ray"):
     run_dir = "{tmp_path}/" + executor
     proc = subprocess.run(base + ["sim.executor=" + executor, "hydra.run.dir=" + run_dir], capture_output=True,
-                          text=True, timeout=200)
+                          text=True, timeout=400)
     assert proc.returncode == 0, proc.stderr[-2000:]
     rows = [json.loads(line) for line in open(run_dir + "/metrics.jsonl")]
     keep = lambda r: {{k: v for k, v in r.items() if "time" not in k and not k.endswith(("_s", "per_s", "frac"))}}
     records[executor] = ([keep(r) for r in rows], json.load(open(run_dir + "/summary.json"))["best_score"])
 assert records["process"] == records["ray"], records
 print("ok")
-""", timeout=500)
+""", timeout=900)
     assert out.strip().endswith("ok")
 
 

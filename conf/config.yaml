@@ -17,6 +17,10 @@ keep_checkpoints: []
 top_k: 5
 # Show a progress bar on the terminal.
 progress: true
+# A run directory that already holds a run (a summary.json, metrics.jsonl or checkpoint) is refused:
+# continue it with `coopt resume DIR` or choose another directory. true = delete that run's files and
+# start over there (in a sweep: each job's directory).
+overwrite: false
 # Where sim.executor=ray runs: address null = a local Ray started for the run and stopped after it;
 # 'auto' or 'ray://host:port' = an existing cluster. Each shard's actor reserves num_cpus; a lost
 # worker's shard is rebuilt and replayed (up to replay_limit steps since its batch's last reset).

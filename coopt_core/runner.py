@@ -9,6 +9,12 @@ Run directory layout::
                        plus kept copies at_<progress>.pt at the fractions of ``keep_checkpoints``
     designs/           best.json, top_k.json, plus simulator-native exports
     plots/             pictures
+    coopt.log          what the terminal showed during the run and its resumptions, and the warnings
+    eval*.json         ``coopt eval`` results, each with the progress of the checkpoint it evaluated
+
+A directory that already holds a run (:func:`holds_run`) is never started over unless the config
+says ``overwrite: true``; the run-level settings are checked (:func:`check_run_settings`) before
+anything is written. Ctrl-C ends a run with :class:`RunInterrupted`, which names its last checkpoint.
 """
 
 from __future__ import annotations
@@ -19,17 +25,18 @@ import platform
 import re
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
-from omegaconf import DictConfig, OmegaConf, open_dict
+from omegaconf import DictConfig, ListConfig, OmegaConf, open_dict
 
 from coopt_core import hookspecs, ray_executor
 from coopt_core.algorithm import Algorithm, RunResult
 from coopt_core.checkpoint import (
+    load_run_state,
     load_tensors,
     restore_rng_state,
     rng_state,
@@ -43,10 +50,41 @@ from coopt_core.plots import plot_metrics, plot_sampled_returns, plot_weighted_r
 from coopt_core.progress import ProgressBar
 from coopt_core.registry import Registry, get_registry
 from coopt_core.run_context import RunContext
+from coopt_core.run_files import read_config, read_json
 from coopt_core.threads import configure_threads
 
 CHECKPOINT = "checkpoints/state.pt"
 REQUIRED_GROUPS = ("space", "sim", "algorithm")
+RUN_FILES = ("summary.json", "metrics.jsonl", CHECKPOINT)
+"""Files only a started run writes: a directory holding any of them holds a run."""
+KEEP_ON_OVERWRITE = (".hydra", "coopt.log")
+"""What ``overwrite=true`` leaves in place (Hydra's files of the new run, and the log it is writing)."""
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a run: says how far it got and how to continue (the CLI exits with code 130).
+
+    Args:
+        run_dir: The run directory.
+        iteration: Iterations completed when the interruption came.
+        checkpoint: The iteration of the last checkpoint, or None when there is none.
+        finished: Whether the budget was spent (the interruption came while writing the results).
+    """
+
+    exit_code = 130
+
+    def __init__(self, run_dir: Path, iteration: int, checkpoint: int | None, finished: bool = False) -> None:
+        super().__init__(run_dir, iteration, checkpoint, finished)
+        self.run_dir, self.iteration, self.checkpoint, self.finished = run_dir, iteration, checkpoint, finished
+
+    def __str__(self) -> str:
+        if self.finished:
+            where = f"interrupted while writing the results of {self.iteration} iterations"
+        else:
+            where = f"interrupted at iteration {self.iteration + 1} ({self.iteration} done)"
+        saved = ("no checkpoint yet, so a resume starts it over" if self.checkpoint is None
+                 else f"last checkpoint at iteration {self.checkpoint}")
+        return f"{where}; {saved}; continue with 'coopt resume {self.run_dir}'."
 
 
 def build_context(cfg: DictConfig, run_dir: Path, registry: Registry | None = None) -> RunContext:
@@ -133,50 +171,70 @@ class Run:
     def execute(self, resume: bool = False, max_iterations: int | None = None) -> RunResult | None:
         """Run to the end of the budget (or ``max_iterations`` more iterations, for tests).
 
+        A fresh run refuses a directory that already holds one (:func:`holds_run`) unless the config
+        says ``overwrite: true``, which deletes that run's files first.
+
         Returns:
             The result, or None when stopped early by ``max_iterations``.
+
+        Raises:
+            ConfigError: A run-level setting out of range (before anything is written).
+            CooptError: A fresh run in a directory that already holds one.
+            RunInterrupted: Ctrl-C; the run can be resumed from its last checkpoint.
         """
+        check_run_settings(self.cfg)
         keep = keep_fractions(self.cfg.get("keep_checkpoints"))
+        if not resume:
+            if holds_run(self.run_dir) and not self.cfg.get("overwrite", False):
+                raise existing_run_error(self.run_dir)
+            clear_run(self.run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True)
-        ctx, algo = self._build()
-        iteration, wall = 0, 0.0
-        writer = MetricsWriter(self.run_dir / "metrics.jsonl")
-        ckpt = self.run_dir / CHECKPOINT
-        if resume and ckpt.exists():
-            state = load_tensors(ckpt)
-            algo.load_state_dict(state["algorithm"])
-            restore_rng_state(state["rng"], ctx.np_rng, ctx.torch_gen)
-            iteration, wall = int(state["iteration"]), float(state["wall_time"])
-            writer.truncate(iteration)
-        else:
-            if (self.run_dir / "metrics.jsonl").exists():
-                (self.run_dir / "metrics.jsonl").unlink()
-            (self.run_dir / "config.yaml").write_text(OmegaConf.to_yaml(self.cfg, resolve=True))
-        bar = ProgressBar(algo, enabled=bool(self.cfg.get("progress", True)) and sys.stderr.isatty())
-        every = max(1, int(self.cfg.get("checkpoint_every", 1)))
-        done_here = 0
-        start = time.perf_counter() - wall
+        iteration, checkpoint, finished = 0, None, False
         try:
-            while not algo.finished:
-                if max_iterations is not None and done_here >= max_iterations:
-                    return None
-                metrics = algo.step(ctx)
-                iteration += 1
-                done_here += 1
-                done, total = algo.progress()
-                record = {"iteration": iteration, "progress": done, "wall_time": time.perf_counter() - start}
-                writer.write({**record, **metrics})
-                bar.update(metrics)
-                due_keeps = [f for f in keep if done >= f * total and not self._kept(f).exists()]
-                if iteration % every == 0 or algo.finished or due_keeps:
-                    self._checkpoint(ctx, algo, iteration, time.perf_counter() - start)
-                for fraction in due_keeps:
-                    save_tensors(self._kept(fraction), load_tensors(self.run_dir / CHECKPOINT))
-        finally:
-            bar.close()
-            ray_executor.shutdown()  # a local Ray started for this run; a cluster keeps running
-        result = algo.result(ctx)
-        self._finish(ctx, algo, result, iteration, time.perf_counter() - start)
+            ctx, algo = self._build()
+            wall = 0.0
+            writer = MetricsWriter(self.run_dir / "metrics.jsonl")
+            ckpt = self.run_dir / CHECKPOINT
+            if resume and ckpt.exists():
+                state = load_run_state(ckpt)
+                algo.load_state_dict(state["algorithm"])
+                restore_rng_state(state["rng"], ctx.np_rng, ctx.torch_gen)
+                iteration, wall = int(state["iteration"]), float(state["wall_time"])
+                checkpoint = iteration
+                writer.truncate(iteration)
+            else:
+                if (self.run_dir / "metrics.jsonl").exists():
+                    (self.run_dir / "metrics.jsonl").unlink()
+                (self.run_dir / "config.yaml").write_text(OmegaConf.to_yaml(self.cfg, resolve=True))
+            bar = ProgressBar(algo, enabled=bool(self.cfg.get("progress", True)) and sys.stderr.isatty())
+            every = int(self.cfg.get("checkpoint_every", 1))
+            done_here = 0
+            start = time.perf_counter() - wall
+            try:
+                while not algo.finished:
+                    if max_iterations is not None and done_here >= max_iterations:
+                        return None
+                    metrics = algo.step(ctx)
+                    iteration += 1
+                    done_here += 1
+                    done, total = algo.progress()
+                    record = {"iteration": iteration, "progress": done, "wall_time": time.perf_counter() - start}
+                    writer.write({**record, **metrics})
+                    bar.update(metrics)
+                    due_keeps = [f for f in keep if done >= f * total and not self._kept(f).exists()]
+                    if iteration % every == 0 or algo.finished or due_keeps:
+                        self._checkpoint(ctx, algo, iteration, time.perf_counter() - start)
+                        checkpoint = iteration
+                    for fraction in due_keeps:
+                        save_tensors(self._kept(fraction), load_tensors(self.run_dir / CHECKPOINT))
+            finally:
+                bar.close()
+                ray_executor.shutdown()  # a local Ray started for this run; a cluster keeps running
+            finished = True
+            result = algo.result(ctx)
+            self._finish(ctx, algo, result, iteration, time.perf_counter() - start)
+        except KeyboardInterrupt:
+            raise RunInterrupted(self.run_dir, iteration, checkpoint, finished) from None
         return result
 
     def _kept(self, fraction: float) -> Path:
@@ -195,7 +253,8 @@ class Run:
         )
         done, total = algo.progress()
         write_json(self.run_dir / "checkpoints" / "state.json",
-                   {"iteration": iteration, "progress": done, "total": total, "wall_time": wall})
+                   {"iteration": iteration, "progress": done, "total": total, "unit": algo.progress_unit,
+                    "wall_time": wall})
 
     def _finish(self, ctx: RunContext, algo: Algorithm, result: RunResult, iteration: int, wall: float) -> None:
         space = ctx.space
@@ -246,7 +305,7 @@ class Run:
         if not ckpt.exists():
             raise CooptError(f"'{self.run_dir}' has no checkpoint {ckpt.name}; nothing to load.")
         ctx, algo = self._build()
-        state = load_tensors(ckpt)
+        state = load_run_state(ckpt)
         algo.load_state_dict(state["algorithm"])
         restore_rng_state(state["rng"], ctx.np_rng, ctx.torch_gen)
         return ctx, algo
@@ -269,20 +328,185 @@ def keep_fractions(value: Any) -> list[float]:
     return fractions
 
 
+def _is_int(value: Any) -> bool:
+    return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+
+
+def _is_number(value: Any) -> bool:
+    return _is_int(value) or isinstance(value, (float, np.floating))
+
+
+def _valid(key: str, value: Any) -> str | None:
+    """Why ``value`` is not a valid run-level ``key`` (None where it is, or where ``key`` is not checked)."""
+    if key == "seed":
+        ok = _is_int(value) and 0 <= int(value) < 2**63
+        return None if ok else "a whole number >= 0 (below 2**63), e.g. seed=1; sweep seeds with -m seed=0,1,2"
+    if key == "threads":
+        ok = value is None or (_is_int(value) and int(value) >= 1)
+        return None if ok else "null (the free cores) or a whole number >= 1, e.g. threads=4"
+    if key in ("checkpoint_every", "top_k"):
+        return None if _is_int(value) and int(value) >= 1 else f"a whole number >= 1, e.g. {key}=5"
+    if key in ("progress", "overwrite"):
+        return None if isinstance(value, bool) else f"true or false, e.g. {key}=false"
+    if key == "keep_checkpoints":
+        try:
+            keep_fractions(value)
+        except ConfigError:
+            return "a list of fractions of the budget in (0, 1], e.g. keep_checkpoints=[0.25,0.5,1.0], or []"
+        return None
+    if key == "ray.address":
+        ok = value is None or (isinstance(value, str) and (value == "auto" or ":" in value))
+        return None if ok else "null (a local Ray), 'auto' or 'ray://host:port'"
+    if key in ("ray.num_cpus", "ray.rebuild_timeout_s"):
+        return None if _is_number(value) and value > 0 else f"a number > 0, e.g. {key}=1.0"
+    if key == "ray.replay_limit":
+        return None if _is_int(value) and int(value) >= 0 else f"a whole number >= 0, e.g. {key}=100000"
+    return None
+
+
+RUN_SETTINGS = ("seed", "threads", "checkpoint_every", "keep_checkpoints", "top_k", "progress", "overwrite",
+                "ray.address", "ray.num_cpus", "ray.replay_limit", "ray.rebuild_timeout_s")
+"""The run-level keys of ``conf/config.yaml`` that :func:`check_run_settings` checks."""
+
+
+def check_run_setting(key: str, value: Any, where: str = "") -> None:
+    """Refuse one value of a run-level key (see :data:`RUN_SETTINGS`).
+
+    Args:
+        key: The key, e.g. ``"seed"`` or ``"ray.num_cpus"``.
+        value: Its value, typed as the config holds it (``seed=abc`` gives the string ``"abc"``).
+        where: Where the value comes from, e.g. ``"in runs/x/config.yaml"``; default: the command line.
+
+    Raises:
+        ConfigError: Naming the key, the value, its type and the valid range.
+    """
+    valid = _valid(key, value)
+    if valid is None:
+        return
+    if isinstance(value, (DictConfig, ListConfig)):
+        value = OmegaConf.to_container(value, resolve=True)
+    origin = where or "(set on the command line or in conf/config.yaml)"
+    raise ConfigError(
+        f"The run setting {key}={value!r} {origin} is not valid ({type(value).__name__}): {key} must be {valid}. "
+        "Nothing was written; correct it and start the run again."
+    )
+
+
+def check_run_settings(cfg: DictConfig, where: str | Callable[[str], str] = "") -> None:
+    """Check every run-level key of ``cfg`` (:data:`RUN_SETTINGS`) before a run directory is made.
+
+    Keys the config lacks are left out (a config composed elsewhere, or written by an older coopt).
+
+    Args:
+        cfg: A run config.
+        where: Where the values come from (see :func:`check_run_setting`), or a function of the key
+            that says so for each key.
+
+    Raises:
+        ConfigError: For the first key whose value is out of range, naming the key and the valid range.
+    """
+    for key in RUN_SETTINGS:
+        origin = where(key) if callable(where) else where
+        try:
+            value = OmegaConf.select(cfg, key, default=_ABSENT, throw_on_missing=True)
+        except Exception as exc:  # noqa: BLE001 - an interpolation that does not resolve, a missing value
+            raise ConfigError(
+                f"The run setting '{key}' {origin or 'of the run config'} has no value ({exc}); give it one, "
+                f"e.g. {key}=... on the command line."
+            ) from None
+        if value is not _ABSENT:
+            check_run_setting(key, value, origin)
+
+
+_ABSENT = object()
+
+
+def holds_run(run_dir: Path) -> bool:
+    """Whether ``run_dir`` holds a started run: a ``summary.json``, ``metrics.jsonl`` or checkpoint, or a
+    ``config.yaml`` next to a non-empty ``checkpoints/``. Hydra's ``.hydra/`` files alone are no run."""
+    run_dir = Path(run_dir)
+    if any((run_dir / name).exists() for name in RUN_FILES):
+        return True
+    ckpts = run_dir / "checkpoints"
+    return (run_dir / "config.yaml").is_file() and ckpts.is_dir() and any(ckpts.iterdir())
+
+
+def run_progress(run_dir: Path) -> str | None:
+    """How far the unfinished run in ``run_dir`` got, e.g. ``"last checkpoint at iteration 4, 21,600 of
+    32,000 env steps"`` (from ``checkpoints/state.json``); None for a finished one (with ``summary.json``)."""
+    if (Path(run_dir) / "summary.json").exists():
+        return None
+    try:
+        state = json.loads((Path(run_dir) / "checkpoints" / "state.json").read_text())
+        unit = f" {state['unit']}" if state.get("unit") else ""
+        return (f"last checkpoint at iteration {int(state['iteration'])}, {int(state['progress']):,} of "
+                f"{int(state['total']):,}{unit}")
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return "no checkpoint"
+
+
+def existing_run_error(run_dir: Path) -> CooptError:
+    """The refusal to start a run in a directory that already holds one, with the ways out."""
+    progress = run_progress(run_dir)
+    elsewhere = ("To start a new run, choose another directory (hydra.run.dir=..., or leave hydra.run.dir out "
+                 "for a new one under runs/); to replace that run and delete its files, add overwrite=true.")
+    if progress is None:
+        return CooptError(
+            f"The run directory '{run_dir}' already holds a finished run; a new run there would overwrite its "
+            f"results, so nothing was written. {elsewhere} ('coopt resume {run_dir}' continues a run only "
+            "where it stopped before its end.)"
+        )
+    return CooptError(
+        f"The run directory '{run_dir}' already holds an unfinished run ({progress}); a new run there would "
+        f"overwrite it, so nothing was written. To continue it: coopt resume {run_dir}. {elsewhere}"
+    )
+
+
+def clear_run(run_dir: Path) -> None:
+    """Delete what a run left in ``run_dir`` (all but :data:`KEEP_ON_OVERWRITE`; the log is emptied)."""
+    import shutil
+
+    run_dir = Path(run_dir)
+    if not holds_run(run_dir):
+        return
+    for entry in run_dir.iterdir():
+        if entry.name in KEEP_ON_OVERWRITE:
+            continue
+        if entry.is_dir() and not entry.is_symlink():
+            shutil.rmtree(entry)
+        else:
+            entry.unlink()
+    log = run_dir / "coopt.log"
+    if log.is_file():
+        with open(log, "r+") as fh:
+            fh.truncate(0)
+
+
 def load_run_config(run_dir: Path) -> DictConfig:
-    """Read a run directory's ``config.yaml``, with a clear error if it is not a run directory."""
+    """Read a run directory's ``config.yaml``, with a clear error if it is not a run directory or the
+    file is damaged (:func:`~coopt_core.run_files.read_config`)."""
     path = Path(run_dir) / "config.yaml"
     if not path.exists():
         raise CooptError(f"'{run_dir}' is not a coopt run directory: it has no config.yaml.")
-    cfg = OmegaConf.load(path)
-    assert isinstance(cfg, DictConfig)
-    return cfg
+    return read_config(path)
 
 
 def read_summary(run_dir: Path) -> dict[str, Any] | None:
-    """``summary.json`` of a run, or None for an unfinished one."""
+    """``summary.json`` of a run, or None for an unfinished one.
+
+    Raises:
+        ConfigError: A ``summary.json`` that cannot be read or is not a JSON object (damaged);
+            ``coopt resume`` writes it again.
+    """
     path = Path(run_dir) / "summary.json"
-    return json.loads(path.read_text()) if path.exists() else None
+    if not path.exists():
+        return None
+    summary = read_json(path)
+    if not isinstance(summary, dict):
+        raise ConfigError(f"'{path}' is damaged: it holds no object of results. 'coopt resume {run_dir}' writes "
+                          "it again from the run's last checkpoint.")
+    return summary
 
 
-__all__ = ["Run", "build_context", "load_run_config", "read_metrics", "read_summary"]
+__all__ = ["Run", "RunInterrupted", "build_context", "check_run_settings", "holds_run", "load_run_config",
+           "read_metrics", "read_summary"]

@@ -6,15 +6,22 @@ model instead of the reduction it trained on (``coopt eval RUN sim.mode=full``),
 task may change: the space, the algorithm and the controller must stay those the checkpoint holds.
 ``+GROUP.KEY=VALUE`` adds a key the run's config lacks (a setting the component gained after the
 run); the component itself then checks it, as for a new run.
+
+Every eval file records the progress of the checkpoint it evaluated (:func:`checkpoint_progress`), so
+the evaluation of a run that was unfinished then stays recognizable after the run is resumed.
 """
 
 from __future__ import annotations
 
 import re
+from typing import TYPE_CHECKING, Any
 
 from omegaconf import DictConfig, OmegaConf
 
 from coopt_core.errors import ConfigError, did_you_mean
+
+if TYPE_CHECKING:
+    from coopt_core.algorithm import Algorithm
 
 EVAL_GROUPS = ("sim", "task")
 _MISSING = object()
@@ -94,4 +101,18 @@ def apply_eval_overrides(cfg: DictConfig, overrides: list[str]) -> tuple[DictCon
     return out, tag
 
 
-__all__ = ["EVAL_GROUPS", "apply_eval_overrides"]
+def checkpoint_progress(algo: Algorithm) -> dict[str, Any]:
+    """How far the run of a loaded checkpoint had got, for ``coopt eval``'s files.
+
+    Args:
+        algo: The algorithm with the checkpoint loaded.
+
+    Returns:
+        ``{"done", "total", "unit", "finished"}``: the budget spent and the whole budget in ``unit``
+        (:attr:`~coopt_core.algorithm.Algorithm.progress_unit`), and whether the budget was spent.
+    """
+    done, total = algo.progress()
+    return {"done": int(done), "total": int(total), "unit": algo.progress_unit, "finished": bool(algo.finished)}
+
+
+__all__ = ["EVAL_GROUPS", "apply_eval_overrides", "checkpoint_progress"]

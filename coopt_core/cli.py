@@ -2,18 +2,25 @@
 
 ``coopt run`` is Hydra: the dispatcher validates component names (with "Did you mean ...?"), fills
 in the components a space or simulator asks for by default, rewrites ``sys.argv`` and calls the
-``hydra.main`` function, so multirun, ``--help``, ``--cfg`` and ``--info`` keep working.
+``hydra.main`` function, so multirun, ``--help``, ``--cfg`` and ``--info`` keep working. Before Hydra
+makes a run directory, the run-level settings are checked and a directory that already holds a run is
+refused (:func:`check_before_start`). During a run, what the terminal shows is also written to the
+run's ``coopt.log`` (:func:`run_log`); Ctrl-C ends it with one line and exit code 130.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import datetime
+import json
 import re
 import shutil
 import sys
-from collections.abc import Callable, Sequence
+import warnings
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
@@ -25,6 +32,7 @@ from coopt_core.errors import CooptError, unknown_name
 from coopt_core.hookspecs import COMPONENT_LABELS
 from coopt_core.registry import get_registry
 from coopt_core.resolution import GROUP_ORDER, check_setting_keys, resolve_components
+from coopt_core.run_files import check_output_dirs
 
 HYDRA_VALUE_FLAGS = {"--cfg", "-c", "--package", "-p", "--config-path", "-cp", "--config-name", "-cn",
                      "--config-dir", "-cd", "--experimental-rerun"}
@@ -74,7 +82,7 @@ def _hydra_entry(cfg: DictConfig) -> None:
     run_dir = Path(hydra_cfg.runtime.output_dir)
     from hydra.types import RunMode
 
-    from coopt_core.runner import Run
+    from coopt_core.runner import check_run_settings, clear_run, existing_run_error, holds_run
     from coopt_core.threads import available_cores
 
     if hydra_cfg.mode == RunMode.MULTIRUN and cfg.get("threads") is None:
@@ -82,30 +90,231 @@ def _hydra_entry(cfg: DictConfig) -> None:
         jobs = int(OmegaConf.select(cfg_launcher(hydra_cfg), "n_jobs", default=1) or 1)
         with open_dict(cfg):
             cfg.threads = max(1, available_cores() // max(1, jobs))
-    try:
-        result = Run(cfg, run_dir).execute()
-    except CooptError as exc:
-        if _State.multirun:
-            _State.failures.append(f"{run_dir}: {exc}")
-            print(f"coopt: error in {run_dir}: {exc}", file=sys.stderr)
-            return
-        print(f"coopt: error: {exc}", file=sys.stderr)
-        _discard_if_empty(run_dir)
-        sys.exit(2)
-    assert result is not None
-    print_result(run_dir, result)
-
-
-def _discard_if_empty(run_dir: Path) -> None:
-    """Remove a run directory a failed start left with nothing but Hydra's files and an empty log
-    (a mistyped setting should not leave an empty run behind); anything else there is kept."""
-    entries = {p.name for p in run_dir.iterdir()} if run_dir.is_dir() else {"?"}
     log = run_dir / "coopt.log"
-    if entries <= {".hydra", "coopt.log"} and (not log.exists() or log.stat().st_size == 0):
+    log_size = log.stat().st_size if log.exists() else 0
+    try:  # again here: a sweep's jobs, and a directory named by an interpolation Hydra resolved later
+        check_run_settings(cfg)
+        if holds_run(run_dir):
+            if not cfg.get("overwrite", False):
+                raise existing_run_error(run_dir)
+            clear_run(run_dir)  # before the log of the new run starts
+    except CooptError as exc:
+        _report_failure(run_dir, str(exc), log_size)
+        return
+    command = "coopt run " + " ".join(hydra_cfg.overrides.task)
+    code, message = execute_logged(cfg, run_dir, command, resume=False, label=str(run_dir) if _State.multirun else "")
+    if code == 130:
+        sys.exit(130)
+    if code != 0:
+        _report_failure(run_dir, message, log_size, printed=True)
+
+
+def _report_failure(run_dir: Path, message: str, log_size: int, printed: bool = False) -> None:
+    """A run that failed to start or stopped with a user error: a sweep goes on (and exits with 2 at the
+    end); a single run exits with 2 and leaves no empty run directory behind."""
+    if _State.multirun:
+        _State.failures.append(f"{run_dir}: {message}")
+        if not printed:
+            print(f"coopt: error in {run_dir}: {message}", file=sys.stderr)
+        return
+    if not printed:
+        print(f"coopt: error: {message}", file=sys.stderr)
+    _discard_if_empty(run_dir, log_size)
+    sys.exit(2)
+
+
+def _discard_if_empty(run_dir: Path, log_size: int = 0) -> None:
+    """Remove a run directory a failed start left with nothing but Hydra's files and a log that this
+    start alone wrote (``log_size``: the log's size before it; a mistyped setting should not leave an
+    empty run behind); anything else there is kept."""
+    entries = {p.name for p in run_dir.iterdir()} if run_dir.is_dir() else {"?"}
+    if entries <= {".hydra", "coopt.log"} and log_size == 0:
         shutil.rmtree(run_dir, ignore_errors=True)
         day = run_dir.parent  # the default layout's runs/<date>/, if that run was its only one
         if re.fullmatch(r"\d{4}-\d{2}-\d{2}", day.name) and day.is_dir() and not any(day.iterdir()):
             day.rmdir()
+
+
+class _Tee:
+    """A terminal stream whose text also goes to the run's log; progress-bar redraws (``\\r``) stay
+    off the log. Everything else (``isatty``, ``fileno``, ...) is the terminal stream's."""
+
+    def __init__(self, stream: TextIO, log: TextIO) -> None:
+        self._stream, self._log = stream, log
+        self._redrawing = False
+
+    def write(self, text: str) -> int:
+        n = self._stream.write(text)
+        if "\r" in text:
+            self._redrawing = True
+        elif self._redrawing and not text.strip():
+            self._redrawing = False  # the line break that ends a progress bar
+        else:
+            self._redrawing = False
+            self._log.write(text)
+            self._log.flush()
+        return n
+
+    def flush(self) -> None:
+        self._stream.flush()
+        self._log.flush()
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
+
+
+@contextlib.contextmanager
+def run_log(run_dir: Path, command: str = "") -> Iterator[None]:
+    """Also write what goes to the terminal (stdout, stderr) and Python's warnings to ``run_dir/coopt.log``.
+
+    The log is appended to, so a resumed run's output follows the first part's; ``command`` starts
+    each part with a line naming it and the time. Warnings are logged where they are shown, so also
+    where something else (a test runner) collects them instead of printing them.
+    """
+    with open(Path(run_dir) / "coopt.log", "a", encoding="utf-8", errors="replace") as log:
+        if command:
+            log.write(f"[coopt] {command} ({datetime.datetime.now():%Y-%m-%d %H:%M:%S})\n")
+            log.flush()
+        out, err, show = sys.stdout, sys.stderr, warnings.showwarning
+
+        def showwarning(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+                        file: TextIO | None = None, line: str | None = None) -> None:
+            log.write(warnings.formatwarning(message, category, filename, lineno, line))
+            log.flush()
+            show(message, category, filename, lineno, err if file is None else file, line)  # not logged twice
+
+        sys.stdout, sys.stderr = _Tee(out, log), _Tee(err, log)  # type: ignore[assignment]
+        warnings.showwarning = showwarning
+        try:
+            yield
+        finally:
+            sys.stdout, sys.stderr, warnings.showwarning = out, err, show
+
+
+def execute_logged(cfg: DictConfig, run_dir: Path, command: str, resume: bool, label: str = "") -> tuple[int, str]:
+    """Run (or resume) with the terminal's output also in ``coopt.log``, and report how it ended.
+
+    Args:
+        cfg: The run config.
+        run_dir: The run directory.
+        command: The command line, for the log.
+        resume: Continue from the last checkpoint.
+        label: Put in error messages (a sweep job's directory).
+
+    Returns:
+        ``(exit code, message)``: 0 when finished; 2 and the error after a user error; 130 and the
+        one line it printed after Ctrl-C.
+    """
+    from coopt_core.runner import Run, RunInterrupted
+
+    with run_log(run_dir, command):
+        try:
+            result = Run(cfg, run_dir).execute(resume=resume)
+        except CooptError as exc:
+            print(f"coopt: error{' in ' + label if label else ''}: {exc}", file=sys.stderr)
+            return exc.exit_code, str(exc)
+        except RunInterrupted as exc:
+            print(f"coopt: {exc}", file=sys.stderr)
+            return RunInterrupted.exit_code, str(exc)
+        assert result is not None
+        print_result(run_dir, result)
+        if resume:
+            _note_stale_evaluations(run_dir)
+    return 0, ""
+
+
+def _note_stale_evaluations(run_dir: Path) -> None:
+    """Name the ``coopt eval`` files of a resumed run that evaluated a checkpoint before its end."""
+    stale = []
+    for path in sorted(run_dir.glob("eval*.json")):
+        try:
+            progress = json.loads(path.read_text()).get("progress") or {}
+        except (OSError, ValueError, AttributeError):
+            continue
+        if isinstance(progress, dict) and progress.get("finished") is False:
+            stale.append(path.name)
+    if stale:
+        print(f"[coopt]   made before the run finished (run 'coopt eval' again): {', '.join(stale)}")
+
+
+def check_before_start(overrides: list[str], multirun: bool) -> None:
+    """Refuse a run before Hydra makes its directory: a run-level setting out of range, or a run
+    directory (a sweep directory) that already holds a run without ``overwrite=true``. (Whether the
+    directory can be made at all is :func:`~coopt_core.run_files.check_output_dirs`'s check.)
+
+    What does not parse or compose here is left to Hydra, which says why; the run checks again.
+
+    Raises:
+        ConfigError: A run-level setting out of range, naming the key and its valid range.
+        CooptError: The run (sweep) directory holds a run, with the ways out.
+    """
+    from hydra import compose, initialize_config_module
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    from coopt_core.runner import (
+        RUN_SETTINGS,
+        check_run_setting,
+        check_run_settings,
+        existing_run_error,
+        holds_run,
+        run_progress,
+    )
+
+    try:
+        parsed = OverridesParser.create().parse_overrides(overrides)
+    except Exception:  # noqa: BLE001 - Hydra reports what does not parse
+        return
+    typed = {o.key_or_group for o in parsed}
+    fixed: list[str] = []
+    swept: set[str] = set()
+    for override, text in zip(parsed, overrides):
+        if not override.is_sweep_override():
+            fixed.append(text)
+            continue
+        swept.add(override.key_or_group)
+        if override.key_or_group in RUN_SETTINGS:
+            try:
+                values = list(override.sweep_iterator())
+            except Exception:  # noqa: BLE001 - a sweep Hydra's sweeper expands (and reports) itself
+                continue
+            for value in values:
+                if not (isinstance(value, str) and "${" in value):
+                    check_run_setting(override.key_or_group, value, "in the sweep on the command line")
+    try:
+        GlobalHydra.instance().clear()
+        with initialize_config_module(config_module="coopt_conf", version_base="1.3"):
+            cfg = compose(config_name="config", overrides=fixed, return_hydra_config=True)
+    except Exception:  # noqa: BLE001 - Hydra reports what does not compose
+        return
+    check_run_settings(cfg, lambda key: "on the command line" if key in typed else "in conf/config.yaml")
+    key = "hydra.sweep.dir" if multirun else "hydra.run.dir"
+    try:
+        target = Path(str(OmegaConf.select(cfg, key)))
+    except Exception:  # noqa: BLE001 - a directory that only resolves inside Hydra's job
+        return
+    if "overwrite" in swept or cfg.get("overwrite", False):
+        return
+    if not multirun:
+        if holds_run(target):
+            raise existing_run_error(target)
+        return
+    if not target.is_dir():
+        return
+    runs = sorted({p.parent for name in ("summary.json", "metrics.jsonl") for p in target.rglob(name)}
+                  | {p.parent.parent for p in target.rglob("checkpoints/state.pt")})
+    runs = [r for r in runs if holds_run(r)]
+    if runs:
+        shown = ", ".join(str(r) for r in runs[:3]) + (f" and {len(runs) - 3} more" if len(runs) > 3 else "")
+        unfinished = [r for r in runs if run_progress(r) is not None]
+        resume = (f"To continue an unfinished one: coopt resume {unfinished[0]}." if unfinished
+                  else "They are finished.")
+        raise CooptError(
+            f"The sweep directory '{target}' already holds {len(runs)} run(s) ({shown}); a new sweep there would "
+            f"overwrite them, so nothing was written. {resume} To start a new sweep, choose another directory "
+            "(hydra.sweep.dir=..., or leave hydra.sweep.dir out for a new one under multirun/); to replace "
+            "those runs and delete their files, add overwrite=true."
+        )
 
 
 def print_result(run_dir: Path, result: RunResult) -> None:
@@ -135,16 +344,22 @@ def cmd_run(args: list[str]) -> int:
     flags, overrides = _split_hydra_args(args)
     informational = any(f in ("--help", "-h", "--hydra-help", "--info", "-i", "--cfg", "-c", "--version")
                         for f in flags)
+    multirun = any(f in ("-m", "--multirun") for f in flags)
     if not (informational and not overrides):
         overrides = resolve_components(overrides, registry)
         check_setting_keys(overrides)
-    _State.multirun = any(f in ("-m", "--multirun") for f in flags)
+        if not informational:
+            check_output_dirs(overrides)
+            check_before_start(overrides, multirun)
+    _State.multirun = multirun
     _State.task_started = False
     _State.failures = []
     sys.argv = ["coopt run", *flags, *overrides]
     try:
         _hydra_entry()
     except SystemExit as exc:
+        if exc.code == 130:
+            return 130  # Ctrl-C: the run has printed how far it got
         if exc.code not in (0, None) and (exc.code == 2 or not _State.task_started):
             return 2  # a CooptError in the run, or Hydra has printed why the config does not compose
         raise
@@ -183,8 +398,6 @@ def cmd_list(args: list[str]) -> int:
 
 def cmd_info(args: list[str]) -> int:
     """``coopt info TYPE NAME``: a component's plugin, config and (for spaces) size and default design."""
-    import json
-
     from omegaconf import OmegaConf
 
     from coopt_core.config import compose_component
@@ -234,21 +447,25 @@ def _run_dir_arg(
 
 def cmd_resume(args: list[str]) -> int:
     """``coopt resume RUN_DIR``: continue a killed run from its last checkpoint."""
-    from coopt_core.runner import Run, load_run_config
+    from coopt_core.runner import check_run_settings, load_run_config
 
     ns = _run_dir_arg("coopt resume", args, "Continue a run from its last checkpoint.")
     hydra_support.register_resolvers()
-    result = Run(load_run_config(ns.run_dir), ns.run_dir).execute(resume=True)
-    assert result is not None
-    print_result(ns.run_dir, result)
-    return 0
+    cfg = load_run_config(ns.run_dir)
+    check_run_settings(cfg, f"in {ns.run_dir / 'config.yaml'}")
+    code, _ = execute_logged(cfg, ns.run_dir, f"coopt resume {ns.run_dir}", resume=True)
+    return code
 
 
 def cmd_eval(args: list[str]) -> int:
     """``coopt eval RUN_DIR [GROUP.KEY=VALUE ...]``: re-evaluate the final design and controller,
-    optionally under changed simulator or task settings (transfer evaluation)."""
+    optionally under changed simulator or task settings (transfer evaluation).
+
+    An unfinished run (killed, not yet resumed) is evaluated at its last checkpoint, with a warning that
+    names its progress; every eval file records the progress of the checkpoint it evaluated.
+    """
     from coopt_core.checkpoint import write_json
-    from coopt_core.eval_overrides import apply_eval_overrides
+    from coopt_core.eval_overrides import apply_eval_overrides, checkpoint_progress
     from coopt_core.runner import Run, load_run_config
 
     def options(parser: argparse.ArgumentParser) -> None:
@@ -264,9 +481,15 @@ def cmd_eval(args: list[str]) -> int:
     ns = _run_dir_arg("coopt eval", args, "Re-evaluate a run's final design and controller.", options)
     cfg, tag = apply_eval_overrides(load_run_config(ns.run_dir), ns.overrides)
     ctx, algo = Run(cfg, ns.run_dir).load_finished()
+    progress = checkpoint_progress(algo)
+    if not progress["finished"]:
+        print(f"coopt: warning: '{ns.run_dir}' is unfinished ({progress['done']:,} of {progress['total']:,} "
+              f"{progress['unit']}; resume it first: coopt resume {ns.run_dir}); this evaluates its last "
+              "checkpoint, not the final design and controller.", file=sys.stderr)
     out = algo.evaluate(ctx, episodes=ns.episodes, seed=ns.seed)
     if ns.overrides:
         out = {**out, "overrides": list(ns.overrides)}
+    out = {**out, "progress": progress}
     name = "eval" + ("" if ns.seed is None else f"_seed{ns.seed}") + (
         "" if ns.episodes is None else f"_episodes{ns.episodes}") + tag
     write_json(ns.run_dir / f"{name}.json", out)
@@ -352,6 +575,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CooptError as exc:
         print(f"coopt: error: {exc}", file=sys.stderr)
         return exc.exit_code
+    except KeyboardInterrupt as exc:  # Ctrl-C outside a run's iterations (a run says more itself)
+        print(f"coopt: {exc or 'interrupted.'}", file=sys.stderr)
+        return 130
 
 
 def console() -> None:

@@ -16,6 +16,7 @@ import os
 import pickle
 import random
 import re
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -157,9 +158,15 @@ def load_tensors(path: str | Path) -> Any:
     """
     path = Path(path)
     try:
+        _check_archive(path)
         return torch.load(path, map_location="cpu", weights_only=True)
+    except CorruptCheckpointError:
+        raise
     except FileNotFoundError:
         raise CorruptCheckpointError(f"Checkpoint '{path}' does not exist.{kept_hint(path)}") from None
+    except PermissionError:
+        raise CorruptCheckpointError(f"Checkpoint '{path}' cannot be read: permission denied. Make it readable "
+                                     "(chmod u+r) and run the command again.") from None
     except pickle.UnpicklingError as exc:
         unsafe = _UNSAFE_GLOBAL.search(str(exc))
         name = unsafe.group(1) if unsafe else ""
@@ -173,6 +180,24 @@ def load_tensors(path: str | Path) -> Any:
         raise CorruptCheckpointError(_corrupt_message(path, exc)) from None
     except Exception as exc:  # noqa: BLE001 - torch reports damage as RuntimeError, EOFError, OSError, ...
         raise CorruptCheckpointError(_corrupt_message(path, exc)) from None
+
+
+def _check_archive(path: Path) -> None:
+    """Verify the checksum of every member of a checkpoint's zip archive (torch itself does not).
+
+    A flipped bit in a tensor would otherwise load as a wrong number. Files that are not zip
+    archives (torch's legacy format) are left to ``torch.load``.
+    """
+    with open(path, "rb") as fh:
+        if fh.read(4) != b"PK\x03\x04":
+            return
+    try:
+        with zipfile.ZipFile(path) as archive:
+            bad = archive.testzip()
+    except Exception as exc:  # noqa: BLE001 - zipfile reports damage as BadZipFile, EOFError, ...
+        raise CorruptCheckpointError(_corrupt_message(path, exc)) from None
+    if bad is not None:
+        raise CorruptCheckpointError(_corrupt_message(path, f"the data of '{bad}' fails its checksum"))
 
 
 def load_run_state(path: str | Path) -> dict[str, Any]:
@@ -194,10 +219,12 @@ def load_run_state(path: str | Path) -> dict[str, Any]:
     return state
 
 
-def _corrupt_message(path: Path, exc: BaseException) -> str:
+def _corrupt_message(path: Path, exc: BaseException | str) -> str:
     size = path.stat().st_size if path.is_file() else 0
     if size == 0:
         why = "it is empty"
+    elif isinstance(exc, str):
+        why = exc
     else:
         detail = str(exc).split("\n")[0].replace("PytorchStreamReader ", "").split(". ")[0].strip().rstrip(".")
         why = f"{type(exc).__name__}: {detail[:120]}" if detail else type(exc).__name__

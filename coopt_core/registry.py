@@ -28,6 +28,7 @@ from typing import Any
 
 import pluggy
 from omegaconf import DictConfig, ListConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
 from coopt_core import hookspecs
 from coopt_core.errors import ConfigError, CooptError, did_you_mean, unknown_name
@@ -366,7 +367,15 @@ class Registry:
         if isinstance(node, str):
             return self.create(ctype, node, {}, **extra)
         if isinstance(node, DictConfig):
-            data = OmegaConf.to_container(node, resolve=True)
+            try:
+                data = OmegaConf.to_container(node, resolve=True)
+            except OmegaConfBaseException as exc:  # an interpolation that does not resolve, a missing value
+                key = getattr(exc, "full_key", None) or ctype
+                reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+                raise ConfigError(
+                    f"The setting '{key}' of the {hookspecs.COMPONENT_LABELS.get(ctype, ctype)} config has no "
+                    f"usable value: {reason}. Give it a value (e.g. {key}=...) or refer to a key that exists."
+                ) from None
         else:
             data = dict(node)
         assert isinstance(data, dict)

@@ -15,7 +15,7 @@ from importlib.resources import files
 
 from omegaconf import DictConfig, OmegaConf
 
-from coopt_core.errors import CooptError, IncompatibleComponentsError, unknown_name
+from coopt_core.errors import ConfigError, CooptError, IncompatibleComponentsError, unknown_name
 from coopt_core.hookspecs import COMPONENT_LABELS
 from coopt_core.registry import Registry
 
@@ -62,6 +62,8 @@ def resolve_components(overrides: list[str], registry: Registry) -> list[str]:
     out: list[str] = []
     for o in overrides:
         m = OVERRIDE.match(o)
+        if m and m.group(2) in (*GROUP_ORDER, "budget"):
+            _check_group_value(o, m.group(1) or "", m.group(2), m.group(3), registry)
         if m and m.group(2) == "budget" and m.group(1) is None:
             budgets = budget_names()
             for b in _sweep_values(m.group(3)) or []:
@@ -198,6 +200,29 @@ def check_setting_keys(overrides: list[str]) -> None:
 def budget_names() -> list[str]:
     """The options of the ``budget`` group."""
     return sorted(p.name[:-5] for p in files("coopt_conf.budget").iterdir() if p.name.endswith(".yaml"))
+
+
+def _check_group_value(override: str, prefix: str, group: str, value: str, registry: Registry) -> None:
+    """Refuse the values of a component group that Hydra fails on with a traceback: a list
+    (``+space=[a,b]``), a number or boolean (``+trainer=2.5``, ``~task=0``)."""
+    options = budget_names() if group == "budget" else registry.names(group)
+    label = "budget" if group == "budget" else COMPONENT_LABELS[group]
+    listing = ", ".join(options) or "(none installed)"
+    if value.lstrip().startswith("["):
+        raise ConfigError(
+            f"'{override}' gives the {label} group a list; give one name ({prefix}{group}=NAME), or sweep names "
+            f"with -m {prefix}{group}=a,b. Options: {listing}."
+        )
+    if not re.fullmatch(r"(?i)[-+]?[\d.e_]+|true|false|null|nan|inf", value.strip()):
+        return
+    if prefix == "~":
+        raise ConfigError(
+            f"'{override}' removes the {label} group only if its option is '{value}', which is not a name; write "
+            f"'~{group}' to remove it whatever it is, or '~{group}=NAME'. Options: {listing}."
+        )
+    if not re.fullmatch(r"\d+", value.strip()):  # a whole number is looked up as a name (and not found)
+        raise ConfigError(f"'{override}' does not name a {label}: '{value}' is a value, not a name. Options: "
+                          f"{listing}.")
 
 
 def _raise_unknown(registry: Registry, group: str, value: str) -> None:

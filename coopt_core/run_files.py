@@ -79,20 +79,28 @@ def _reason(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}"
 
 
+HYDRA_RESOLVERS = ("now", "hydra", "python_version")
+"""Resolvers Hydra registers when it starts (after this check runs)."""
+
+
 def check_output_dirs(overrides: Sequence[str]) -> None:
     """Refuse a ``hydra.run.dir=`` or ``hydra.sweep.dir=`` override that cannot be made a directory.
 
-    Only the part before the first interpolation (``${...}``) is checked: the nearest existing
-    ancestor of the directory must be a directory coopt can write into.
+    Its interpolations must name keys of the run config (``${space.name}``, ``${seed}``), Hydra's
+    own (``${hydra.job.num}``) or a known resolver (``${now:%H-%M-%S}``). Of the path, the part before
+    the first interpolation is checked: its nearest existing ancestor must be a directory coopt can
+    write into.
 
     Raises:
-        CooptError: Naming the override, the path in the way and what to do.
+        CooptError: Naming the override, the path or key in the way and what to do.
     """
     for override in overrides:
         m = _OUTPUT_DIR.match(override)
         if not m or not m.group(2):
             continue
         key, value = m.group(1), m.group(2).strip("'\"")
+        if "${" in value:
+            _check_interpolations(key, value, [o for o in overrides if not _OUTPUT_DIR.match(o)])
         literal = value.split("${")[0]
         if not literal:
             continue
@@ -110,3 +118,37 @@ def check_output_dirs(overrides: Sequence[str]) -> None:
                 f"{key}={value} cannot be created: {problem}. Nothing was written; choose another directory, "
                 f"e.g. {key}=runs/my_run."
             )
+
+
+def _check_interpolations(key: str, value: str, overrides: Sequence[str]) -> None:
+    """Refuse an interpolation in an output directory that will not resolve (Hydra would fail with a traceback)."""
+    example = f"e.g. {key}=runs/${{space.name}}_${{seed}} or {key}=runs/${{now:%Y-%m-%d_%H-%M-%S}}"
+    if value.count("${") != value.count("}"):
+        raise CooptError(f"{key}={value} has an unclosed interpolation ('${{' without '}}'); {example}.")
+    for resolver in re.findall(r"\$\{\s*([\w.]+)\s*:", value):
+        if resolver not in HYDRA_RESOLVERS and not OmegaConf.has_resolver(resolver):
+            raise CooptError(f"{key}={value} calls the resolver '{resolver}', which does not exist; {example}.")
+    refs = [r.strip() for r in re.findall(r"\$\{([^}:]*)\}", value)]
+    refs = [r for r in refs if not r.startswith(("hydra.", "."))]
+    if not refs:
+        return
+    from coopt_core.config import compose_resolved
+
+    try:
+        cfg = compose_resolved(list(overrides))
+    except Exception:  # noqa: BLE001 - a config that does not compose is reported by Hydra itself
+        return
+    for ref in refs:
+        try:
+            found = OmegaConf.select(cfg, ref, default=_ABSENT, throw_on_resolution_failure=True)
+        except Exception as exc:  # noqa: BLE001 - OmegaConf's resolution errors share no useful base
+            raise CooptError(f"{key}={value} refers to '{ref}', whose value does not resolve: "
+                             f"{str(exc).splitlines()[0]}. Correct '{ref}' or choose another directory.") from None
+        if found is _ABSENT:
+            raise CooptError(
+                f"{key}={value} refers to '{ref}', which the run config does not have; {example}. "
+                "'coopt run --cfg job' shows the config's keys."
+            )
+
+
+_ABSENT = object()

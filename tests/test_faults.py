@@ -110,6 +110,16 @@ def test_a_damaged_kept_checkpoint_is_not_offered(tmp_path: Path) -> None:
     assert "at_0.25.pt" in str(info.value) and "at_0.5.pt" not in str(info.value)
 
 
+def test_a_flipped_bit_in_a_tensor_is_detected(tmp_path: Path) -> None:
+    path = tmp_path / "state.pt"
+    save_tensors(path, {"w": torch.arange(4096, dtype=torch.float32)})
+    data = bytearray(path.read_bytes())
+    data[len(data) // 2] ^= 0x01  # inside the tensor's bytes; torch alone would load a wrong number
+    path.write_bytes(bytes(data))
+    with pytest.raises(CorruptCheckpointError, match="fails its checksum"):
+        load_tensors(path)
+
+
 def test_a_file_that_is_not_a_run_checkpoint_is_refused(tmp_path: Path) -> None:
     save_tensors(tmp_path / "state.pt", {"hparams": {}, "state": {}})
     with pytest.raises(CorruptCheckpointError, match="not a run checkpoint.*'iteration'"):
@@ -275,3 +285,34 @@ def test_check_output_dirs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> N
     check_output_dirs(["hydra.run.dir=new/deep/dir", "hydra.sweep.dir=afile_${now:%H}", "seed=1"])
     with pytest.raises(CooptError, match="'afile' is a file"):
         check_output_dirs(["hydra.sweep.dir=afile/${now:%H}"])
+
+
+@pytest.mark.parametrize("run_dir, fragment", [
+    ("${oops}", "refers to 'oops', which the run config does not have"),
+    ("out_${seed", "unclosed interpolation"),
+    ("out_${nope:1}", "the resolver 'nope', which does not exist"),
+])
+def test_run_dir_interpolation_that_does_not_resolve_is_one_message(coopt: Coopt, tmp_path: Path, run_dir: str,
+                                                                  fragment: str) -> None:
+    code, err = coopt("run", *SMOKE, f"hydra.run.dir={run_dir}")
+    assert_one_paragraph(code, err, f"hydra.run.dir={run_dir}", fragment)
+    assert not list(tmp_path.rglob("config.yaml"))
+
+
+@pytest.mark.parametrize("override, fragment", [
+    ("+trainer=[cem]", "gives the trainer group a list"),
+    ("budget=[1,2]", "gives the budget group a list"),
+    ("+trainer=2.5", "does not name a trainer: '2.5' is a value"),
+    ("~task=0", "write '~task' to remove it"),
+])
+def test_group_value_hydra_cannot_take_is_one_message(coopt: Coopt, override: str, fragment: str) -> None:
+    code, err = coopt("run", *SMOKE, override, "hydra.run.dir=out")
+    assert_one_paragraph(code, err, f"'{override}'", fragment)
+
+
+def test_component_setting_that_does_not_resolve_is_a_config_error(example_registry) -> None:
+    from omegaconf import OmegaConf
+
+    node = OmegaConf.create({"trainer": {"name": "cem", "population": "${oops}"}}).trainer
+    with pytest.raises(ConfigError, match="'trainer.population' of the trainer config has no usable value"):
+        example_registry.create_from_config("trainer", node)

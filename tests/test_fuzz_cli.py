@@ -17,15 +17,13 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, Phase, given, settings
+from hypothesis import strategies as st
 
-hypothesis = pytest.importorskip("hypothesis")
-from hypothesis import HealthCheck, Phase, given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
-
-from coopt_core import cli as coopt_cli  # noqa: E402
-from coopt_core import registry as registry_module  # noqa: E402
-from coopt_core.registry import Registry  # noqa: E402
-from tests.conftest import EXAMPLE  # noqa: E402
+from coopt_core import cli as coopt_cli
+from coopt_core import registry as registry_module
+from coopt_core.registry import Registry
+from tests.conftest import EXAMPLE
 
 EXAMPLES = int(os.environ.get("COOPT_FUZZ_EXAMPLES", "10"))
 # No shrinking (each example is a whole command, and the examples are short already) and no

@@ -101,7 +101,8 @@ def _hydra_entry(cfg: DictConfig) -> None:
     except CooptError as exc:
         _report_failure(run_dir, str(exc), log_size)
         return
-    command = "coopt run " + " ".join(hydra_cfg.overrides.task)
+    typed = OmegaConf.to_container(hydra_cfg.overrides.task)  # as typed: ${...} stays unresolved
+    command = "coopt run " + " ".join(str(o) for o in (typed if isinstance(typed, list) else []))
     code, message = execute_logged(cfg, run_dir, command, resume=False, label=str(run_dir) if _State.multirun else "")
     if code == 130:
         sys.exit(130)

@@ -38,7 +38,7 @@ def read_metrics(path: Path) -> Iterator[dict[str, Any]]:
     """Read the records of a ``metrics.jsonl`` file (a torn last line from a crash is skipped)."""
     if not path.exists():
         return
-    with open(path) as fh:
+    with open(path, errors="replace") as fh:  # a damaged line is skipped, not a crash
         for line in fh:
             line = line.strip()
             if not line:

@@ -5,7 +5,7 @@ import pytest
 
 from coopt_core import hookimpl
 from coopt_core.errors import ConfigError, UnknownComponentError
-from coopt_core.registry import Registry
+from coopt_core.registry import PluginConflictError, Registry
 
 
 def make_plugin(name: str, **hooks):
@@ -85,8 +85,9 @@ def test_duplicate_names_are_an_error():
     a = make_plugin("a", register_design_spaces=register_design_spaces)
     b = make_plugin("b", register_design_spaces=register_design_spaces)
     reg = Registry(plugins=[a, b], load_entry_points=False)
-    assert reg.get("space", "w").plugin == "a"
-    assert any(x.name == "b" and "already registered" in x.reason for x in reg.broken)
+    with pytest.raises(PluginConflictError, match="'a' .* and 'b'"):
+        reg.get("space", "w")
+    assert any(x.name == "b" and "registers too" in x.reason for x in reg.broken)
 
 
 def test_create_checks_parameters():

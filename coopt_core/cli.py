@@ -451,6 +451,7 @@ def cmd_resume(args: list[str]) -> int:
     from coopt_core.runner import check_run_settings, load_run_config
 
     ns = _run_dir_arg("coopt resume", args, "Continue a run from its last checkpoint.")
+    get_registry().warn_broken()
     hydra_support.register_resolvers()
     cfg = load_run_config(ns.run_dir)
     check_run_settings(cfg, f"in {ns.run_dir / 'config.yaml'}")

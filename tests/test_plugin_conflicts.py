@@ -149,5 +149,14 @@ def test_run_warns_once_about_a_plugin_that_failed_to_import(broken_installed: P
     assert "broken_thing" not in err and "not loaded" not in err
 
 
+def test_resume_warns_about_a_plugin_that_failed_to_import(broken_installed: Path, coopt, monkeypatch) -> None:
+    monkeypatch.setenv("COOPT_DISABLE_PLUGINS", "broken_thing")
+    code, out, err = coopt("run", *SMOKE, "hydra.run.dir=first")
+    assert code == 0, err
+    monkeypatch.delenv("COOPT_DISABLE_PLUGINS")
+    code, out, err = coopt("resume", "first")
+    assert err.count("a plugin was not loaded") == 1 and "'broken_thing'" in err, err
+
+
 def test_broken_warning_is_none_when_every_plugin_loaded(example_registry) -> None:
     assert example_registry.broken_warning() is None

@@ -36,6 +36,7 @@ from omegaconf import DictConfig, ListConfig, OmegaConf, open_dict
 from coopt_core import hookspecs, ray_executor
 from coopt_core.algorithm import Algorithm, RunResult
 from coopt_core.checkpoint import (
+    atomic_write_bytes,
     load_run_state,
     load_tensors,
     restore_rng_state,
@@ -205,7 +206,7 @@ class Run:
             else:
                 if (self.run_dir / "metrics.jsonl").exists():
                     (self.run_dir / "metrics.jsonl").unlink()
-                (self.run_dir / "config.yaml").write_text(OmegaConf.to_yaml(self.cfg, resolve=True))
+                atomic_write_bytes(self.run_dir / "config.yaml", OmegaConf.to_yaml(self.cfg, resolve=True).encode())
             bar = ProgressBar(algo, enabled=bool(self.cfg.get("progress", True)) and sys.stderr.isatty())
             every = int(self.cfg.get("checkpoint_every", 1))
             done_here = 0

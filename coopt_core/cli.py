@@ -14,6 +14,7 @@ import argparse
 import contextlib
 import datetime
 import json
+import os
 import re
 import shutil
 import sys
@@ -26,7 +27,7 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from coopt_core import hydra_support
+from coopt_core import completion, hydra_support
 from coopt_core.algorithm import RunResult
 from coopt_core.errors import CooptError, unknown_name
 from coopt_core.hookspecs import COMPONENT_LABELS
@@ -35,7 +36,7 @@ from coopt_core.resolution import GROUP_ORDER, check_setting_keys, resolve_compo
 from coopt_core.run_files import check_output_dirs
 
 HYDRA_VALUE_FLAGS = {"--cfg", "-c", "--package", "-p", "--config-path", "-cp", "--config-name", "-cn",
-                     "--config-dir", "-cd", "--experimental-rerun"}
+                     "--config-dir", "-cd", "--experimental-rerun", *completion.FLAGS}
 HYDRA_INFO_VALUES = {"all", "config", "defaults", "defaults-tree", "plugins", "searchpath"}
 
 hydra_support.register_resolvers()
@@ -340,9 +341,11 @@ def print_result(run_dir: Path, result: RunResult) -> None:
 
 def cmd_run(args: list[str]) -> int:
     """``coopt run [+space=X +sim=Y ...]``."""
+    flags, overrides = _split_hydra_args(args)
+    if any(f in completion.FLAGS for f in flags):
+        return cmd_shell_completion([v for f, v in zip(flags, flags[1:]) if f in completion.FLAGS])
     registry = get_registry()
     hydra_support.install(registry)
-    flags, overrides = _split_hydra_args(args)
     informational = any(f in ("--help", "-h", "--hydra-help", "--info", "-i", "--cfg", "-c", "--version")
                         for f in flags)
     multirun = any(f in ("-m", "--multirun") for f in flags)
@@ -365,6 +368,35 @@ def cmd_run(args: list[str]) -> int:
             return 2  # a CooptError in the run, or Hydra has printed why the config does not compose
         raise
     return 2 if _State.failures else 0
+
+
+def cmd_shell_completion(args: list[str]) -> int:
+    """``coopt [run] -sc install=SHELL``: Hydra's completion script for ``coopt`` (bash, zsh, fish);
+    ``coopt -sc query=SHELL``, which that script runs: the completions of the line in ``COMP_LINE``
+    (:mod:`coopt_core.completion`)."""
+    request = completion.parse_request(args)
+    if request.action != "query":
+        return _hydra_shell_completion(args)
+    line = completion.typed_line()
+    with completion.quiet():
+        if line.command != "run":
+            print(completion.format_choices(completion.complete_words(line, COMMANDS, get_registry), request.shell))
+            return 0
+        registry = get_registry()
+        hydra_support.install(registry)
+        flags, overrides = _split_hydra_args(line.words)
+        os.environ["COMP_LINE"] = completion.hydra_line(flags, overrides, line.word, registry)
+        return _hydra_shell_completion(args)
+
+
+def _hydra_shell_completion(args: list[str]) -> int:
+    """Hydra's ``-sc`` for the program ``coopt``, the name its completion script registers and calls."""
+    sys.argv = ["coopt", "-sc", *args]
+    try:
+        _hydra_entry()
+    except SystemExit as exc:  # Hydra has printed why
+        return exc.code if isinstance(exc.code, int) else 1
+    return 0
 
 
 # -- other commands --------------------------------------------------------------------------
@@ -502,10 +534,11 @@ def cmd_eval(args: list[str]) -> int:
 
 
 def cmd_report(args: list[str]) -> int:
-    """``coopt report RUN_DIR``: redraw a run's plots."""
+    """``coopt report RUN_DIR``: redraw a run's plots and write its self-contained ``report.html``."""
+    from coopt_core.report_html import write_run_report
     from coopt_core.runner import Run, load_run_config, read_summary
 
-    ns = _run_dir_arg("coopt report", args, "Redraw a run's plots from its files.")
+    ns = _run_dir_arg("coopt report", args, "Redraw a run's plots from its files and write report.html.")
     run = Run(load_run_config(ns.run_dir), ns.run_dir)
     summary = read_summary(ns.run_dir)
     if summary is not None:
@@ -518,20 +551,30 @@ def cmd_report(args: list[str]) -> int:
         drawn = run.report()
     for path in sorted((ns.run_dir / "plots").glob("*")) if (ns.run_dir / "plots").exists() else drawn:
         print(path)
+    print(write_run_report(ns.run_dir))
     return 0
 
 
 def cmd_compare(args: list[str]) -> int:
-    """``coopt compare DIR...``: one table (CSV, markdown) and a plot over runs or sweeps."""
+    """``coopt compare DIR...``: one table (CSV, markdown), a plot and ``report.html`` over runs or sweeps."""
     from coopt_core.compare import compare
+    from coopt_core.report_html import write_compare_report
 
     parser = argparse.ArgumentParser(prog="coopt compare", description="Aggregate runs into a table and a plot.")
     parser.add_argument("dirs", nargs="+", type=Path, help="run directories or sweep directories")
-    parser.add_argument("--out", type=Path, default=None, help="where to write compare.csv/.md/.png")
+    parser.add_argument("--out", type=Path, default=None, help="where to write compare.csv/.md/.png, report.html")
     ns = parser.parse_args(args)
     table = compare(ns.dirs, ns.out)
     print(table)
+    print(write_compare_report(ns.dirs, ns.out))
     return 0
+
+
+def cmd_bench(args: list[str]) -> int:
+    """``coopt bench SUITE``: a benchmark suite of spaces x methods x seeds (:mod:`coopt_core.bench`)."""
+    from coopt_core.bench.command import cmd_bench as bench
+
+    return bench(args)
 
 
 COMMANDS: dict[str, Callable[[list[str]], int]] = {
@@ -542,6 +585,7 @@ COMMANDS: dict[str, Callable[[list[str]], int]] = {
     "eval": cmd_eval,
     "report": cmd_report,
     "compare": cmd_compare,
+    "bench": cmd_bench,
 }
 
 USAGE = """usage: coopt COMMAND [ARGS]
@@ -557,8 +601,10 @@ commands:
   eval RUN_DIR [--seed S] [sim.KEY=V ...]
                               re-evaluate a run's final design and controller, optionally under
                               changed simulator or task settings (e.g. sim.mode=full)
-  report RUN_DIR              redraw a run's plots
-  compare DIR...              aggregate runs or sweeps into a table and a plot
+  report RUN_DIR              redraw a run's plots; write report.html (opens from disk)
+  compare DIR...              aggregate runs or sweeps into a table, a plot and report.html
+
+shell completion: eval "$(coopt run -sc install=bash)" (zsh: install=zsh, fish: coopt run -sc install=fish | source)
 
 'coopt run --help' shows the config; docs: docs/architecture.md, docs/plugins.md."""
 
@@ -571,6 +617,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     cmd, rest = args[0], args[1:]
     try:
+        if cmd in completion.FLAGS:
+            return cmd_shell_completion(rest)
         if cmd not in COMMANDS:
             raise unknown_name("command", cmd, COMMANDS, "Run 'coopt --help'.")
         return COMMANDS[cmd](rest)

@@ -6,6 +6,9 @@ defaults:
   - _self_
 
 seed: 0
+# Where tensors live: auto (CUDA where torch sees a CUDA device, else the CPU), cpu, cuda or cuda:N.
+# Components that own tensors follow it unless their own `device` says otherwise (trainer.device=cpu).
+device: auto
 # torch/BLAS threads; null = the cores that are free when the run starts.
 threads: null
 # Write a checkpoint every this many iterations (and always at the end).

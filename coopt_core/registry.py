@@ -68,6 +68,18 @@ class Component:
         """The design kinds a simulator or distribution accepts."""
         return tuple(getattr(self.factory, "accepts", ()) or ())
 
+    def takes(self, parameter: str) -> bool:
+        """Whether the factory declares ``parameter``: a named argument, or a field of its ``config_class``."""
+        config_class = getattr(self.factory, "config_class", None)
+        if isinstance(config_class, type) and dataclasses.is_dataclass(config_class):
+            if parameter in {f.name for f in dataclasses.fields(config_class)}:
+                return True
+        try:
+            target = self.factory.__init__ if inspect.isclass(self.factory) else self.factory
+            return parameter in inspect.signature(target).parameters
+        except (TypeError, ValueError):
+            return False
+
 
 @dataclass
 class BrokenPlugin:
@@ -333,13 +345,17 @@ class Registry:
         return sorted(n for n, c in self.components["sim"].items() if kind in c.accepts)
 
     # -- building ---------------------------------------------------------------------------
-    def create(self, ctype: str, name: str, params: Mapping[str, Any] | None = None, **extra: Any) -> Any:
+    def create(self, ctype: str, name: str, params: Mapping[str, Any] | None = None, *,
+               inherit: Mapping[str, Any] | None = None, **extra: Any) -> Any:
         """Build a registered component, checking its parameters against the factory's signature.
 
         Args:
             ctype: Component type.
             name: Registered name.
             params: Parameters from the config (checked: unknown names and wrong types are errors).
+            inherit: Run-level values of parameters that a component may declare (``{"device": "cuda"}``):
+                passed where the factory takes the parameter (:meth:`Component.takes`) and ``params``
+                leaves it out or null.
             **extra: Arguments supplied by the framework (e.g. ``space=``), not checked.
 
         Raises:
@@ -347,6 +363,9 @@ class Registry:
         """
         comp = self.get(ctype, name)
         params = dict(params or {})
+        for key, value in (inherit or {}).items():
+            if params.get(key) is None and key not in extra and comp.takes(key):
+                params[key] = value
         check_parameters(comp, params, extra)
         try:
             obj = comp.factory(**extra, **params)
@@ -362,10 +381,11 @@ class Registry:
             pass
         return obj
 
-    def create_from_config(self, ctype: str, node: Any, **extra: Any) -> Any:
-        """Build the component described by a config node ``{name: ..., <params>}``."""
+    def create_from_config(self, ctype: str, node: Any, *, inherit: Mapping[str, Any] | None = None,
+                           **extra: Any) -> Any:
+        """Build the component described by a config node ``{name: ..., <params>}`` (``inherit``: as :meth:`create`)."""
         if isinstance(node, str):
-            return self.create(ctype, node, {}, **extra)
+            return self.create(ctype, node, {}, inherit=inherit, **extra)
         if isinstance(node, DictConfig):
             try:
                 data = OmegaConf.to_container(node, resolve=True)
@@ -383,7 +403,7 @@ class Registry:
         if not name:
             raise ConfigError(f"The '{ctype}' config has no 'name' key: {data}.")
         params = {str(k): v for k, v in data.items() if not str(k).startswith("_")}
-        return self.create(ctype, str(name), params, **extra)
+        return self.create(ctype, str(name), params, inherit=inherit, **extra)
 
 
 def check_fields(config_class: type, params: Mapping[str, Any], label: str,

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -32,6 +32,8 @@ class RunContext:
         torch_gen: The run's torch generator.
         run_dir: The run directory.
         registry: The plugin registry, to build further components named in ``cfg``.
+        device: The run's device (the resolved run-level ``device``; see :mod:`coopt_core.device`), which
+            :meth:`make` passes to components that take a ``device`` and whose config leaves it null.
     """
 
     cfg: DictConfig
@@ -43,9 +45,13 @@ class RunContext:
     torch_gen: torch.Generator
     run_dir: Path
     registry: Registry
+    device: torch.device = field(default_factory=lambda: torch.device("cpu"))
 
     def make(self, group: str, **extra: Any) -> Any:
         """Build the component that the config names in ``group`` (``distribution``, ``trainer``, ...).
+
+        A component whose factory takes a ``device`` parameter gets the run's :attr:`device` there,
+        unless its config sets one (``trainer.device=cpu``).
 
         Args:
             group: The config group, which is also the component type.
@@ -58,7 +64,8 @@ class RunContext:
                 f"This run needs a '{group}' component but the config has none; add '+{group}=NAME' "
                 f"(see 'coopt list')."
             )
-        return self.registry.create_from_config(group, self.cfg[group], **extra)
+        return self.registry.create_from_config(group, self.cfg[group], inherit={"device": str(self.device)},
+                                                **extra)
 
     def next_seed(self) -> int:
         """A fresh seed drawn from :attr:`np_rng`."""

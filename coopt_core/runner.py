@@ -45,6 +45,7 @@ from coopt_core.checkpoint import (
     to_jsonable,
     write_json,
 )
+from coopt_core.device import DEVICE_OPTIONS, resolve_device
 from coopt_core.errors import ConfigError, CooptError
 from coopt_core.metrics import MetricsWriter, read_metrics
 from coopt_core.plots import plot_metrics, plot_sampled_returns, plot_weighted_returns
@@ -107,6 +108,7 @@ def build_context(cfg: DictConfig, run_dir: Path, registry: Registry | None = No
         task = registry.create_from_config("task", task_node)
     sim = registry.create_from_config("sim", cfg.sim)
     sim.check_compatible(space, task)
+    device = resolve_device(cfg.get("device", "cpu"))  # a config from before devices ran on the CPU
     seed = int(cfg.seed)
     gen = torch.Generator().manual_seed(seed)
     torch.manual_seed(seed)
@@ -114,7 +116,7 @@ def build_context(cfg: DictConfig, run_dir: Path, registry: Registry | None = No
     import random
 
     random.seed(seed)
-    return RunContext(cfg, space, sim, task, seed, np.random.default_rng(seed), gen, run_dir, registry)
+    return RunContext(cfg, space, sim, task, seed, np.random.default_rng(seed), gen, run_dir, registry, device)
 
 
 def package_versions() -> dict[str, str]:
@@ -347,6 +349,11 @@ def _valid(key: str, value: Any) -> str | None:
         return None if ok else "null (the free cores) or a whole number >= 1, e.g. threads=4"
     if key in ("checkpoint_every", "top_k"):
         return None if _is_int(value) and int(value) >= 1 else f"a whole number >= 1, e.g. {key}=5"
+    if key == "device":
+        if not isinstance(value, str):
+            return f"one of {', '.join(DEVICE_OPTIONS)}, e.g. device=cpu"
+        resolve_device(value)  # an unknown name, or CUDA where none is visible: its own error says why
+        return None
     if key in ("progress", "overwrite"):
         return None if isinstance(value, bool) else f"true or false, e.g. {key}=false"
     if key == "keep_checkpoints":
@@ -365,7 +372,7 @@ def _valid(key: str, value: Any) -> str | None:
     return None
 
 
-RUN_SETTINGS = ("seed", "threads", "checkpoint_every", "keep_checkpoints", "top_k", "progress", "overwrite",
+RUN_SETTINGS = ("seed", "device", "threads", "checkpoint_every", "keep_checkpoints", "top_k", "progress", "overwrite",
                 "ray.address", "ray.num_cpus", "ray.replay_limit", "ray.rebuild_timeout_s")
 """The run-level keys of ``conf/config.yaml`` that :func:`check_run_settings` checks."""
 

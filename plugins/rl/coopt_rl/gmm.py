@@ -21,6 +21,7 @@ import numpy as np
 import torch
 
 from coopt_core.design_space import Design, DesignSpace
+from coopt_core.device import generator_device, resolve_device, to_numpy
 from coopt_core.distribution import DesignDistribution
 from coopt_core.errors import ConfigError, IncompatibleComponentsError
 
@@ -102,6 +103,9 @@ class GMMDistribution(DesignDistribution):
         min_components: Pruning never goes below this many components.
         seed: Seed of the random initial means (independent of the run's generators so that the
             distribution is the same however it is built).
+        device: Where the mixture's tensors live (``auto``, ``cpu``, ``cuda``, ``cuda:N``); None: the
+            run's ``device`` (the CPU outside a run). Samples are drawn on the generator's device and
+            moved, so a seed gives the same designs on every device.
 
     Raises:
         IncompatibleComponentsError: For a space without bounds.
@@ -122,9 +126,11 @@ class GMMDistribution(DesignDistribution):
         prune_count: int = 1,
         min_components: int = 1,
         seed: int = 0,
+        device: str | None = None,
     ) -> None:
         super().__init__(space, lr=lr, baseline_decay=baseline_decay)
         low, high = box_bounds(space)
+        dev = resolve_device(device)
         for key, value, ok, rule in [
             ("components", components, components >= 1, ">= 1"),
             ("init_std", init_std, init_std > 0, "> 0"),
@@ -136,8 +142,8 @@ class GMMDistribution(DesignDistribution):
         ]:
             if not ok:
                 raise ConfigError(f"distribution.{key}={value!r} is out of range for 'gmm': it must be {rule}.")
-        self.low = torch.as_tensor(low)
-        self.high = torch.as_tensor(high)
+        self.low = torch.as_tensor(low, device=dev)
+        self.high = torch.as_tensor(high, device=dev)
         self.dim = int(low.size)
         self.min_std = float(min_std)
         self.prune_every = int(prune_every)
@@ -153,17 +159,32 @@ class GMMDistribution(DesignDistribution):
         self.register_buffer("next_prune", torch.tensor(self.prune_every, dtype=torch.int64))
         # log |dz/dx| of the affine map to normalized coordinates
         self._log_jac = float(np.sum(np.log(2.0 / (high - low))))
+        self._low_np, self._high_np = low, high
+        self.to(dev)
+
+    @property
+    def device(self) -> torch.device:
+        """The device of the mixture's tensors."""
+        return self.means.device
+
+    def _randn(self, n: int, generator: torch.Generator | None) -> torch.Tensor:
+        z = torch.randn(n, self.dim, generator=generator, dtype=torch.float64, device=generator_device(generator))
+        return z.to(self.device)
+
+    def _randint(self, high: int, n: int, generator: torch.Generator | None) -> torch.Tensor:
+        return torch.randint(0, high, (n,), generator=generator, device=generator_device(generator)).to(self.device)
 
     # -- coordinates --------------------------------------------------------------------------
     def to_unit(self, designs: Sequence[Design]) -> torch.Tensor:
         """Designs in normalized coordinates, shape ``(n, D)``."""
-        x = torch.as_tensor(np.stack([np.asarray(d, dtype=np.float64).reshape(-1) for d in designs]))
+        x = np.stack([np.asarray(d, dtype=np.float64).reshape(-1) for d in designs])
+        x = torch.as_tensor(x, device=self.device)
         return 2.0 * (x - self.low) / (self.high - self.low) - 1.0
 
     def from_unit(self, z: torch.Tensor) -> list[np.ndarray]:
         """Normalized coordinates back to designs (clipped into the bounds)."""
         x = self.low + (z.clamp(-1.0, 1.0) + 1.0) * 0.5 * (self.high - self.low)
-        return [np.minimum(np.maximum(row, self.low.numpy()), self.high.numpy()) for row in x.detach().numpy()]
+        return [np.minimum(np.maximum(row, self._low_np), self._high_np) for row in to_numpy(x)]
 
     @property
     def num_alive(self) -> int:
@@ -188,16 +209,16 @@ class GMMDistribution(DesignDistribution):
 
     def _sample(self, n: int, generator: torch.Generator | None) -> tuple[list[Design], torch.Tensor]:
         alive = torch.nonzero(self.alive).reshape(-1)
-        pick = alive[torch.randint(0, len(alive), (n,), generator=generator)]
+        pick = alive[self._randint(len(alive), n, generator)]
         mean, std = self.means[pick], self.log_std[pick].exp()
-        z = mean + std * torch.randn(n, self.dim, generator=generator, dtype=torch.float64)
+        z = mean + std * self._randn(n, generator)
         # Resample coordinates outside the box (exact truncation per coordinate of a diagonal
         # Gaussian), then clip whatever is left after a few tries.
         for _ in range(20):
             bad = (z < -1) | (z > 1)
             if not bool(bad.any()):
                 break
-            fresh = mean + std * torch.randn(n, self.dim, generator=generator, dtype=torch.float64)
+            fresh = mean + std * self._randn(n, generator)
             z = torch.where(bad, fresh, z)
         designs = self.from_unit(z)
         return designs, self._log_prob(designs)
@@ -221,8 +242,8 @@ class GMMDistribution(DesignDistribution):
         """Monte-Carlo estimate ``-E[log p(x)]`` over 2048 samples from a fixed generator."""
         gen = torch.Generator().manual_seed(12345)
         alive = torch.nonzero(self.alive).reshape(-1)
-        pick = alive[torch.randint(0, len(alive), (2048,), generator=gen)]
-        noise = torch.randn(2048, self.dim, generator=gen, dtype=torch.float64)
+        pick = alive[self._randint(len(alive), 2048, gen)]
+        noise = self._randn(2048, gen)
         z = self.means[pick] + self.log_std[pick].exp() * noise
         logp = torch.logsumexp(self.component_log_prob(z), dim=1) + self._log_jac
         return float(-logp.mean())
@@ -231,7 +252,7 @@ class GMMDistribution(DesignDistribution):
         """Score-function step (see the base class), then credit each component with the returns."""
         metrics = super().update(designs, returns)
         with torch.no_grad():
-            r = torch.as_tensor(np.asarray(returns, dtype=np.float64))
+            r = torch.as_tensor(np.asarray(returns, dtype=np.float64), device=self.device)
             resp = torch.softmax(self.component_log_prob(self.to_unit(list(designs))), dim=1)
             self.credit_return += (resp * r[:, None]).sum(0)
             self.credit_weight += resp.sum(0)
@@ -252,7 +273,7 @@ class GMMDistribution(DesignDistribution):
             m = mu.mean(0)
             v = (var + mu**2).mean(0) - m**2
             half = (self.high - self.low) / 2
-            return (self.low + (m + 1) * half).numpy(), (v.clamp_min(0).sqrt() * half).numpy()
+            return to_numpy(self.low + (m + 1) * half), to_numpy(v.clamp_min(0).sqrt() * half)
 
     def optimizer(self) -> torch.optim.Optimizer:
         """Natural-gradient SGD over means and log-stds (see :class:`NaturalGradientSGD`)."""
@@ -268,9 +289,9 @@ class GMMDistribution(DesignDistribution):
     # -- pruning ------------------------------------------------------------------------------
     def component_scores(self) -> np.ndarray:
         """Mean credited return of each component since the last pruning (NaN: pruned or uncredited)."""
-        w = self.credit_weight.numpy()
-        score = np.where(w > 1e-9, self.credit_return.numpy() / np.maximum(w, 1e-12), np.nan)
-        return np.where(self.alive.numpy(), score, np.nan)
+        w = to_numpy(self.credit_weight)
+        score = np.where(w > 1e-9, to_numpy(self.credit_return) / np.maximum(w, 1e-12), np.nan)
+        return np.where(to_numpy(self.alive), score, np.nan)
 
     def prune(self, scores: Sequence[float] | None = None, count: int | None = None) -> list[int]:
         """Remove the lowest-scoring components.
@@ -288,7 +309,7 @@ class GMMDistribution(DesignDistribution):
             raise ValueError(f"prune needs one score per component ({self.alive.numel()}), got {scores.shape}")
         count = self.prune_count if count is None else int(count)
         count = max(0, min(count, self.num_alive - self.min_components))
-        alive = np.flatnonzero(self.alive.numpy())
+        alive = np.flatnonzero(to_numpy(self.alive))
         order = alive[np.argsort(np.where(np.isnan(scores[alive]), -np.inf, scores[alive]), kind="stable")]
         removed = [int(i) for i in order[:count]]
         with torch.no_grad():

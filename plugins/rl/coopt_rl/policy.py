@@ -10,6 +10,7 @@ import torch
 from torch import nn
 
 from coopt_core.controller import Controller
+from coopt_core.device import generator_device
 from coopt_core.errors import ConfigError
 from coopt_rl.normalizer import RunningMeanStd
 
@@ -99,11 +100,19 @@ class GaussianMLPPolicy(Controller):
         deterministic: bool = True,
         generator: torch.Generator | None = None,
     ) -> torch.Tensor:
-        """Actions in [-1, 1] for raw observations (the mean when ``deterministic``)."""
-        mean = self.actor(self.inputs(obs, feats, obs_mask))
+        """Actions in [-1, 1] for raw observations (the mean when ``deterministic``).
+
+        The inputs may live on any device: they are moved to the policy's, and the actions come back
+        on the device of ``obs`` (a caller stepping a numpy batch passes and gets CPU tensors). The
+        noise is drawn on the generator's device.
+        """
+        dev = self.log_std.device
+        mask = None if obs_mask is None else obs_mask.to(dev)
+        mean = self.actor(self.inputs(obs.to(dev), feats.to(dev), mask))
         if not deterministic:
-            mean = mean + self.log_std.exp() * torch.randn(mean.shape, generator=generator)
-        return mean.clamp(-1.0, 1.0)
+            noise = torch.randn(mean.shape, generator=generator, device=generator_device(generator))
+            mean = mean + self.log_std.exp() * noise.to(dev)
+        return mean.clamp(-1.0, 1.0).to(obs.device)
 
 
 def mlp_policy(obs_dim: int, act_dim: int, feat_dim: int, space: Any = None, task: Any = None,

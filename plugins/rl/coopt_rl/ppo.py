@@ -9,6 +9,15 @@ between the collecting policy and the policy during the last epoch, by a factor 
 normalized by running statistics (inside the policy) and rewards are divided by the running standard
 deviation of the discounted return (as SB3's ``VecNormalize``); both normalizers are updated once
 per rollout.
+
+Devices: the learner works where its policy's parameters are (the ``ppo`` trainer's ``device``).
+The rollout buffers, advantages, normalizers and updates live there. A batch may return its
+observations, rewards and episode ends as numpy arrays, which are copied to the device once per
+step, or as torch tensors already on the device (a batch that simulates there), which are used as
+they are, without a copy through the host. Actions go to the batch as a numpy array (its
+:meth:`~coopt_core.batch.DesignBatchEnv.step` takes one). Random numbers come from the learner's
+generator on its own device (the run's CPU generator) and are moved, so a seed gives the same
+actions and minibatches on every device.
 """
 
 from __future__ import annotations
@@ -22,6 +31,7 @@ import numpy as np
 import torch
 
 from coopt_core.batch import DesignBatchEnv, EpisodeRecord
+from coopt_core.device import generator_device, to_device, to_numpy
 from coopt_core.errors import ConfigError
 from coopt_rl.normalizer import RunningMeanStd
 from coopt_rl.policy import GaussianMLPPolicy
@@ -107,18 +117,20 @@ class PPO:
     """The PPO learner: owns the policy's optimizer and the return normalizer.
 
     Args:
-        policy: The actor-critic.
+        policy: The actor-critic; the learner works on the device of its parameters.
         config: Hyperparameters.
-        generator: Source of all sampling randomness (actions, minibatch order).
+        generator: Source of all sampling randomness (actions, minibatch order), drawn on the
+            generator's own device and moved to the policy's.
     """
 
     def __init__(self, policy: GaussianMLPPolicy, config: PPOConfig, generator: torch.Generator) -> None:
         self.policy = policy
         self.cfg = config
         self.gen = generator
+        self.device = policy.log_std.device
         self.lr = float(config.lr)
         self.optimizer = torch.optim.Adam(policy.parameters(), lr=self.lr, eps=1e-5)
-        self.ret_rms = RunningMeanStd(())
+        self.ret_rms = RunningMeanStd(()).to(self.device)
         self.env: DesignBatchEnv | None = None
         self.timing = {"collect_s": 0.0, "update_s": 0.0}
 
@@ -126,80 +138,88 @@ class PPO:
     def attach(self, env: DesignBatchEnv, seed: int | None = None) -> None:
         """Start collecting from ``env`` (reset with ``seed``)."""
         self.env = env
-        self._obs = torch.as_tensor(env.reset(seed=seed), dtype=torch.float32)
-        self._feats = torch.as_tensor(np.asarray(env.features, dtype=np.float32).reshape(env.num_envs, -1))
-        self._obs_mask = torch.as_tensor(env.obs_mask, dtype=torch.float32)
-        self._act_mask = torch.as_tensor(env.act_mask, dtype=torch.float32)
-        self._disc_ret = torch.zeros(env.num_envs, dtype=torch.float64)
+        dev = self.device
+        self._obs = to_device(env.reset(seed=seed), dev, torch.float32)
+        self._feats = to_device(np.asarray(env.features, dtype=np.float32).reshape(env.num_envs, -1), dev)
+        self._obs_mask = to_device(env.obs_mask, dev, torch.float32)
+        self._act_mask = to_device(env.act_mask, dev, torch.float32)
+        self._disc_ret = torch.zeros(env.num_envs, dtype=torch.float64, device=dev)
 
     def _inputs(self, obs: torch.Tensor) -> torch.Tensor:
         return self.policy.inputs(obs, self._feats, self._obs_mask)
+
+    def _randn(self, *shape: int) -> torch.Tensor:
+        return torch.randn(shape, generator=self.gen, device=generator_device(self.gen)).to(self.device)
 
     # -- one iteration --------------------------------------------------------------------------
     @torch.no_grad()
     def collect(self, n_steps: int) -> tuple[Rollout, list[EpisodeRecord]]:
         """Run the policy for ``n_steps`` steps of every env; return the rollout and finished episodes.
 
+        The buffers live on the learner's device; each step's observations, rewards and episode ends
+        are copied there once (or taken as they are where the batch returns tensors on the device).
         The normalizers are updated once per rollout, from all its observations and discounted
         returns (per-step updates of tiny batches cost more than the policy's forward pass).
         """
         assert self.env is not None, "attach an environment first"
-        cfg, env, pol = self.cfg, self.env, self.policy
+        cfg, env, pol, dev = self.cfg, self.env, self.policy, self.device
         n = env.num_envs
-        inputs = torch.zeros(n_steps + 1, n, self._obs.shape[1] + self._feats.shape[1])
-        raw_obs = torch.zeros(n_steps, n, self._obs.shape[1])
-        noise = torch.zeros(n_steps, n, env.act_dim)
-        actions = torch.zeros(n_steps, n, env.act_dim)
-        raw_rewards = np.zeros((n_steps, n))
-        dones = np.zeros((n_steps, n), dtype=bool)
-        finals: list[tuple[int, np.ndarray, torch.Tensor]] = []  # (t, envs, their inputs) at truncations
+        inputs = torch.zeros(n_steps + 1, n, self._obs.shape[1] + self._feats.shape[1], device=dev)
+        raw_obs = torch.zeros(n_steps, n, self._obs.shape[1], device=dev)
+        noise = torch.zeros(n_steps, n, env.act_dim, device=dev)
+        actions = torch.zeros(n_steps, n, env.act_dim, device=dev)
+        raw_rewards = torch.zeros(n_steps, n, dtype=torch.float64, device=dev)
+        dones = torch.zeros(n_steps, n, dtype=torch.bool, device=dev)
+        finals: list[tuple[int, torch.Tensor, torch.Tensor]] = []  # (t, envs, their inputs) at truncations
         episodes: list[EpisodeRecord] = []
         std = pol.log_std.exp()
         # Only the actor runs per step; values and log-probabilities are batched after the loop.
         for t in range(n_steps):
             raw_obs[t] = self._obs
             x = self._inputs(self._obs)
-            eps = torch.randn((n, env.act_dim), generator=self.gen)
+            eps = self._randn(n, env.act_dim)
             a = pol.actor(x) + std * eps
-            step = env.step(a.clamp(-1.0, 1.0).numpy())
-            trunc = np.flatnonzero(step.truncated)
-            if trunc.size:  # bootstrap time-limit truncations from the observation that ended them
-                final = torch.as_tensor(step.final_obs[trunc], dtype=torch.float32)
+            step = env.step(to_numpy(a.clamp(-1.0, 1.0)))
+            truncated = to_device(step.truncated, dev, torch.bool)
+            trunc = torch.nonzero(truncated).reshape(-1)
+            if trunc.numel():  # bootstrap time-limit truncations from the observation that ended them
+                final = to_device(step.final_obs, dev, torch.float32)[trunc]
                 finals.append((t, trunc, pol.inputs(final, self._feats[trunc], self._obs_mask[trunc])))
             inputs[t], noise[t], actions[t] = x, eps, a
-            raw_rewards[t], dones[t] = step.reward, step.terminated | step.truncated
+            raw_rewards[t] = to_device(step.reward, dev, torch.float64)
+            dones[t] = to_device(step.terminated, dev, torch.bool) | truncated
             episodes.extend(step.episodes)
-            self._obs = torch.as_tensor(step.obs, dtype=torch.float32)
+            self._obs = to_device(step.obs, dev, torch.float32)
         inputs[n_steps] = self._inputs(self._obs)
         values = pol.value(inputs)
         inputs = inputs[:-1]
-        bootstrap = torch.zeros(n_steps, n)
+        bootstrap = torch.zeros(n_steps, n, device=dev)
         if finals:
             vf = pol.value(torch.cat([f[2] for f in finals]))
-            rows = torch.as_tensor(np.concatenate([np.full(len(f[1]), f[0]) for f in finals]))
-            cols = torch.as_tensor(np.concatenate([f[1] for f in finals]))
+            rows = torch.cat([torch.full((len(f[1]),), f[0], device=dev) for f in finals])
+            cols = torch.cat([f[1] for f in finals])
             bootstrap[rows, cols] = cfg.gamma * vf
         # log N(a; mean, std) with a = mean + std * eps, over real action entries
         act_mask = self._act_mask
         logp = ((-0.5 * noise**2 - pol.log_std - 0.5 * math.log(2 * math.pi)) * act_mask).sum(-1)
-        rewards = torch.as_tensor(raw_rewards, dtype=torch.float32)
+        rewards = raw_rewards.float()
         if cfg.norm_reward:
-            disc = np.zeros((n_steps, n))
-            running = self._disc_ret.numpy()
+            disc = torch.zeros(n_steps, n, dtype=torch.float64, device=dev)
+            running = self._disc_ret
             for t in range(n_steps):
                 running = running * cfg.gamma + raw_rewards[t]
                 disc[t] = running
-                running = np.where(dones[t], 0.0, running)
-            self._disc_ret = torch.as_tensor(running)
-            self.ret_rms.update(torch.as_tensor(disc.reshape(-1)))
+                running = torch.where(dones[t], 0.0, running)
+            self._disc_ret = running
+            self.ret_rms.update(disc.reshape(-1))
             scale = float((self.ret_rms.var + 1e-8).sqrt())
             rewards = (rewards / scale).clamp(-cfg.clip_reward, cfg.clip_reward)
         rewards = rewards + bootstrap
-        dones = torch.as_tensor(dones, dtype=torch.float32)
+        done_f = dones.float()
         if cfg.norm_obs:
             mask = (self._obs_mask > 0).expand(n_steps, n, -1).reshape(n_steps * n, -1)
             pol.obs_rms.update(raw_obs.reshape(n_steps * n, -1), mask)
-        adv = gae(rewards, values, dones, cfg.gamma, cfg.gae_lambda)
+        adv = gae(rewards, values, done_f, cfg.gamma, cfg.gae_lambda)
         mask = self._act_mask.expand(n_steps, n, -1)
         return Rollout(inputs, actions, logp, values[:-1], adv, adv + values[:-1], mask), episodes
 
@@ -210,9 +230,9 @@ class PPO:
         total = flat["logp"].shape[0]
         mb = max(1, total // cfg.minibatches)
         keys = ("policy_loss", "value_loss", "policy_entropy", "kl", "clip_frac")
-        stats: dict[str, list[float]] = {k: [] for k in keys}
+        rows: list[torch.Tensor] = []  # one row of statistics per minibatch, read back once at the end
         for _ in range(cfg.epochs):
-            perm = torch.randperm(total, generator=self.gen)
+            perm = torch.randperm(total, generator=self.gen, device=generator_device(self.gen)).to(self.device)
             for start in range(0, total - mb + 1, mb):
                 idx = perm[start : start + mb]
                 x, a, m = flat["inputs"][idx], flat["actions"][idx], flat["act_mask"][idx]
@@ -233,10 +253,10 @@ class PPO:
                 torch.nn.utils.clip_grad_norm_(pol.parameters(), cfg.max_grad_norm)
                 self.optimizer.step()
                 with torch.no_grad():
-                    kl = float(((ratio - 1) - log_ratio).mean())  # Schulman's unbiased k3 estimator
-                    clip_frac = float(((ratio - 1).abs() > cfg.clip).float().mean())
-                for key, val in zip(stats, (policy_loss.item(), value_loss.item(), entropy.item(), kl, clip_frac)):
-                    stats[key].append(val)
+                    kl = ((ratio - 1) - log_ratio).mean()  # Schulman's unbiased k3 estimator
+                    clip_frac = ((ratio - 1).abs() > cfg.clip).float().mean()
+                    rows.append(torch.stack([policy_loss, value_loss, entropy, kl, clip_frac]).detach())
+        stats: dict[str, list[float]] = dict(zip(keys, map(list, zip(*torch.stack(rows).tolist()))))
         out = {k: float(np.mean(v)) for k, v in stats.items()}
         # KL of the last epoch: how far this iteration moved the policy from the one that collected
         out["kl"] = float(np.mean(stats["kl"][-cfg.minibatches :]))

@@ -12,6 +12,7 @@ import torch
 
 from coopt_core.batch import DesignBatchEnv, PaddedBatchEnv
 from coopt_core.design_space import Design
+from coopt_core.device import resolve_device
 from coopt_core.errors import ConfigError, IncompatibleComponentsError
 from coopt_core.registry import check_fields
 from coopt_core.simulator import EpisodicSimulator
@@ -42,10 +43,13 @@ class PPOTrainerConfig(PPOConfig):
         threads: Torch/BLAS threads; None keeps what the runner set (the free cores, or the run's
             ``threads``), ``"auto"`` re-measures the free cores.
         keep_episodes: Keep the batch env between calls with identical designs.
+        device: Where the policy, the rollout buffers and the updates live: ``auto``, ``cpu``,
+            ``cuda`` or ``cuda:N``; None: the run's ``device`` (the CPU outside a run).
     """
 
     threads: Any = None
     keep_episodes: bool = True
+    device: str | None = None
 
 
 class PPOTrainer(ControllerTrainer):
@@ -62,9 +66,12 @@ class PPOTrainer(ControllerTrainer):
     ``env_steps`` steps in iterations of ``n_steps`` steps per design, and updates after each. Give
     every design at least one episode length of steps per call so that each gets a return.
 
+    The policy and the learner live on ``device`` (see :class:`~coopt_rl.ppo.PPO` for what stays
+    there); evaluation and rendering step numpy batches with it from the CPU.
+
     Args:
         **params: The fields of :class:`PPOTrainerConfig` (the PPO hyperparameters of
-            :class:`~coopt_rl.ppo.PPOConfig`, ``threads`` and ``keep_episodes``), whose defaults
+            :class:`~coopt_rl.ppo.PPOConfig`, ``threads``, ``keep_episodes`` and ``device``), whose defaults
             are this trainer's.
 
     Raises:
@@ -81,6 +88,7 @@ class PPOTrainer(ControllerTrainer):
         if threads is not None and threads != "auto" and (isinstance(threads, (str, bool)) or int(threads) < 1):
             raise ConfigError(f"trainer.threads must be 'auto' or a positive integer; got {threads!r}.")
         self.config = PPOConfig(**{k: getattr(settings, k) for k in PPOConfig.keys()})
+        self.device = resolve_device(settings.device)
         self.threads = threads
         self.keep_episodes = bool(settings.keep_episodes)
         self.env: DesignBatchEnv | None = None
@@ -111,6 +119,7 @@ class PPOTrainer(ControllerTrainer):
             self.controller = ctx.registry.create("controller", DEFAULT_CONTROLLER, {}, **extra)
         else:
             self.controller = ctx.make("controller", **extra)
+        self.controller.to(self.device)  # built from the run's CPU generator, so its weights are the CPU's
         self.learner = PPO(self.controller, self.config, ctx.torch_gen)
 
     def _make_batch(self, designs: list[Design], seed: int) -> DesignBatchEnv:

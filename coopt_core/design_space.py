@@ -12,11 +12,12 @@ import abc
 import json
 import math
 from collections.abc import Iterator, Sequence
+from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 
-from coopt_core.errors import InvalidDesignError
+from coopt_core.errors import ConfigError, InvalidDesignError, shown
 
 Design = Any
 """A design produced by a :class:`DesignSpace`; its type is the space's business."""
@@ -91,6 +92,33 @@ class DesignSpace(abc.ABC):
         except (TypeError, ValueError, KeyError, IndexError) as exc:
             raise InvalidDesignError(f"Cannot read a '{self.name}' design from {data!r}: {exc}") from None
         return self.validate(design)
+
+    def read_design(self, spec: Any) -> Design:
+        """A design given in a config: JSON data as :meth:`to_json` writes it, or the path of a JSON file.
+
+        A file may hold the design itself or a run's ``designs/best.json`` (whose ``design`` is read), so
+        ``algorithm.design=runs/.../designs/best.json`` trains the design another run found.
+
+        Raises:
+            ConfigError: A path (a string ending in ``.json``, or an existing file) that cannot be read.
+            InvalidDesignError: Data that is not a design of this space.
+        """
+        if isinstance(spec, str) and (spec.endswith(".json") or Path(spec).expanduser().is_file()):
+            path = Path(spec).expanduser()
+            try:
+                data: Any = json.loads(path.read_text())
+            except FileNotFoundError:
+                raise ConfigError(f"The design file '{path}' does not exist; give the path of a JSON file (e.g. a "
+                                  f"run's designs/best.json) or the design itself as JSON.") from None
+            except (OSError, ValueError) as exc:
+                raise ConfigError(f"Cannot read the design file '{path}': {exc}.") from None
+            if isinstance(data, dict) and "design" in data and "space" in data:
+                if data["space"] != self.name:
+                    raise ConfigError(f"The design file '{path}' holds a '{data['space']}' design; this run's space "
+                                      f"is '{self.name}'.")
+                data = data["design"]
+            return self.from_json(data)
+        return self.from_json(spec)
 
     def size(self) -> int | None:
         """Number of designs if the space is finite, else None."""
@@ -198,7 +226,7 @@ class BoxDesignSpace(DesignSpace):
         for i, value in enumerate(arr):
             if not math.isfinite(value) or not (self.low[i] <= value <= self.high[i]):
                 raise InvalidDesignError(
-                    f"Design parameter '{self.names[i]}' of '{self.name}' is {value!r}; "
+                    f"Design parameter '{self.names[i]}' of '{self.name}' is {shown(value)}; "
                     f"allowed range is [{self.low[i]:g}, {self.high[i]:g}]."
                 )
         return arr

@@ -42,6 +42,18 @@ class UnstableSimulationError(CooptError, RuntimeError):
     """A simulation diverged in a way that cannot be handled by ending the episode."""
 
 
+def shown(value: object) -> str:
+    """``value`` as a user would write it in a message: numpy scalars and arrays as plain numbers
+    (``nan``, ``1.5``, ``[1, 2]``, never ``np.float64(nan)``), strings quoted, everything else by ``repr``."""
+    import numpy as np  # a core dependency; imported here to keep this module light to import
+
+    if isinstance(value, np.generic):
+        value = value.item()
+    elif isinstance(value, np.ndarray):
+        value = value.tolist()
+    return repr(value)
+
+
 def closest(value: str, options: Iterable[str]) -> str | None:
     """Return the option closest to ``value`` by edit similarity, or None if nothing is close."""
     matches = difflib.get_close_matches(str(value), [str(o) for o in options], n=1, cutoff=0.5)

@@ -31,7 +31,7 @@ from omegaconf import DictConfig, ListConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from coopt_core import hookspecs
-from coopt_core.errors import ConfigError, CooptError, did_you_mean, unknown_name
+from coopt_core.errors import ConfigError, CooptError, did_you_mean, shown, unknown_name
 
 DISABLE_ENV = "COOPT_DISABLE_PLUGINS"
 
@@ -402,8 +402,28 @@ class Registry:
         name = data.pop("name", None)
         if not name:
             raise ConfigError(f"The '{ctype}' config has no 'name' key: {data}.")
+        _refuse_instantiation_keys(ctype, data)
         params = {str(k): v for k, v in data.items() if not str(k).startswith("_")}
         return self.create(ctype, str(name), params, inherit=inherit, **extra)
+
+
+#: Keys with which ``hydra.utils.instantiate`` would build an arbitrary object.
+INSTANTIATION_KEYS = ("_target_", "_partial_", "_args_", "_recursive_", "_convert_")
+
+
+def _refuse_instantiation_keys(ctype: str, data: Any, path: str = "") -> None:
+    """Refuse Hydra's instantiation keys anywhere in a component config: coopt builds only registered
+    components, by name, so such a key would be ignored at best and is refused instead."""
+    items = data.items() if isinstance(data, dict) else enumerate(data) if isinstance(data, list) else ()
+    for key, value in items:
+        where = f"{path}.{key}" if path else f"{ctype}.{key}"
+        if str(key) in INSTANTIATION_KEYS:
+            raise ConfigError(
+                f"The setting '{where}' is not allowed: coopt builds only registered components, chosen by name "
+                f"('{ctype}.name' or '+{ctype}=NAME'), and never instantiates a '{key}' from a config. Remove it; to "
+                f"use your own class, register it as a component in a plugin (see docs/plugins.md)."
+            )
+        _refuse_instantiation_keys(ctype, value, where)
 
 
 def check_fields(config_class: type, params: Mapping[str, Any], label: str,
@@ -430,7 +450,7 @@ def check_fields(config_class: type, params: Mapping[str, Any], label: str,
                 f"Its parameters: {', '.join(valid)}."
             )
         if not _value_fits(value, hints[key]):
-            raise ConfigError(f"Parameter '{key}' of {label} must be {_type_name(hints[key])}; got {value!r} "
+            raise ConfigError(f"Parameter '{key}' of {label} must be {_type_name(hints[key])}; got {shown(value)} "
                               f"({type(value).__name__}).")
 
 
@@ -458,7 +478,7 @@ def check_parameters(comp: Component, params: Mapping[str, Any], extra: Mapping[
         if key in hints and not _value_fits(value, hints[key]):
             raise ConfigError(
                 f"Parameter '{comp.type}.{key}' of {hookspecs.COMPONENT_LABELS[comp.type]} '{comp.name}' "
-                f"must be {_type_name(hints[key])}; got {value!r} ({type(value).__name__})."
+                f"must be {_type_name(hints[key])}; got {shown(value)} ({type(value).__name__})."
             )
 
 

@@ -190,6 +190,13 @@ def check_setting_keys(overrides: list[str]) -> None:
     except Exception:  # noqa: BLE001 - Hydra reports what does not compose
         return
     for key in settings:
+        top = key.split(".")[0]
+        if top not in cfg:
+            groups = [str(k) for k in cfg.keys() if k != "hydra" and isinstance(cfg.get(k), DictConfig)]
+            raise unknown_name("config group", top, groups,
+                               hint=f"'{key}' sets a key of '{top}', which this run's config does not have; a "
+                                    "component group that is not in the run is added with '+GROUP=NAME' (see "
+                                    "'coopt list').")
         parent, _, leaf = key.rpartition(".")
         node = OmegaConf.select(cfg, parent)
         if isinstance(node, DictConfig) and leaf not in node:

@@ -83,6 +83,16 @@ def run_inprocess(example_registry, monkeypatch, tmp_path, capsys):
         (["+space=bare_space"], ["Algorithm 'coopt' needs a trainer", "'not_installed'", "cem"]),
         (["+space=bare_space", "+trainer=cem"], ["Algorithm 'coopt' needs a design distribution", "uniform"]),
         (["+space=pendulum_arm", "budget=tiny"], ["Unknown budget 'tiny'", "'smoke'"]),
+        (["+space=pendulum_arm", "budget=smoke", "algo.total_steps=3"],
+         ["Unknown config group 'algo'", "Did you mean 'algorithm'?", "'+GROUP=NAME'"]),
+        (["+space=pendulum_arm", "budget=smoke", "+space._target_=os.system"],
+         ["'space._target_' is not allowed", "registered components"]),
+        (["+space=pendulum_arm", "budget=smoke", "+trainer.extra={_target_: os.system}"],
+         ["'trainer.extra._target_' is not allowed"]),
+        (["+space=pendulum_arm", "budget=smoke", "+algorithm=fixed_design", "algorithm.design=nowhere/best.json"],
+         ["design file 'nowhere/best.json' does not exist", "designs/best.json"]),
+        (["+space=pendulum_arm", "budget=smoke", "+algorithm=fixed_design", "algorithm.design=[0.5,nan]"],
+         ["is nan; allowed range"]),
     ],
 )
 def test_bad_input_is_one_clear_error(run_inprocess, tmp_path, args, fragments):
@@ -92,3 +102,26 @@ def test_bad_input_is_one_clear_error(run_inprocess, tmp_path, args, fragments):
     for frag in fragments:
         assert frag in err, (frag, err)
     assert not list(tmp_path.rglob("summary.json")) and not list(tmp_path.rglob("metrics.jsonl"))
+
+
+def test_numbers_in_messages_are_plain_numbers():
+    import numpy as np
+
+    from coopt_core.errors import shown
+
+    assert shown(np.float64("nan")) == "nan" and shown(np.int64(3)) == "3" and shown(np.ones(2)) == "[1.0, 1.0]"
+    assert shown("a") == "'a'" and shown(1.5) == "1.5"
+
+
+def test_fixed_design_trains_the_design_in_another_runs_best_json(run_inprocess, tmp_path):
+    code, err = run_inprocess("run", "+space=pendulum_arm", "budget=smoke", "threads=1", "progress=false",
+                              "+algorithm=random_search", "hydra.run.dir=first")
+    assert code == 0, err
+    best = tmp_path / "first" / "designs" / "best.json"
+    code, err = run_inprocess("run", "+space=pendulum_arm", "budget=smoke", "threads=1", "progress=false",
+                              "+algorithm=fixed_design", f"algorithm.design={best}", "hydra.run.dir=second")
+    assert code == 0, err
+    import json
+
+    first = json.loads(best.read_text())["design"]
+    assert json.loads((tmp_path / "second" / "summary.json").read_text())["best_design"] == first

@@ -30,7 +30,8 @@ class FixedDesign(Algorithm):
         total_steps: Environment-step budget.
         steps_per_iter: Steps per iteration.
         envs: Parallel copies of the design per iteration.
-        design: The design as JSON (as in ``designs/best.json``); the default design if null.
+        design: The design as JSON, or the path of a JSON file holding one (e.g. another run's
+            ``designs/best.json``); the default design if null.
         eval_episodes: Episodes to score the design at the end.
     """
 
@@ -53,7 +54,7 @@ class FixedDesign(Algorithm):
         self.last_return = float("nan")
 
     def setup(self, ctx: RunContext) -> None:
-        self.design = ctx.space.default() if self.design_json is None else ctx.space.from_json(self.design_json)
+        self.design = ctx.space.default() if self.design_json is None else ctx.space.read_design(self.design_json)
         self.trainer: ControllerTrainer = ctx.make("trainer")
         self.trainer.setup(ctx)
 

@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -40,11 +38,5 @@ def resolve_allocation(space: BeaconGridSpace, spec: str | Sequence[int]) -> tup
                 f"'sparse_interleaved'; or a path to a run's "
                 f"designs/best.json."
             )
-        try:
-            data: Any = json.loads(path.read_text())
-        except (OSError, ValueError) as exc:
-            raise ConfigError(f"Cannot read the allocation file '{path}': {exc}.") from None
-        if isinstance(data, dict) and "design" in data:
-            data = data["design"]
-        return space.from_json(data), f"from {path}"
+        return space.read_design(str(path)), f"from {path}"
     return space.validate(np.asarray(list(spec))), "given"

@@ -64,16 +64,17 @@ class SoftmaxRelaxation(DesignDistribution):
                 f"distribution.lam_schedule '{lam_schedule}' is unknown.{did_you_mean(lam_schedule, LAMBDA_SCHEDULES)} "
                 f"Valid options: 'fixed', 'annealed'."
             )
-        for label, value, ok in (
-            ("alpha0", alpha0, alpha0 > 0), ("gamma", gamma, gamma >= 0), ("hard_after", hard_after, hard_after >= 0),
-            ("lam", lam, lam >= 0), ("lam_decay", lam_decay, 0 < lam_decay <= 1),
-            ("lam_every", lam_every, lam_every > 0),
-            ("init_std", init_std, init_std >= 0),
+        for label, value, ok, rule in (
+            ("alpha0", alpha0, alpha0 > 0, "> 0"), ("gamma", gamma, gamma >= 0, ">= 0"),
+            ("hard_after", hard_after, hard_after >= 0, ">= 0"), ("lam", lam, lam >= 0, ">= 0"),
+            ("lam_decay", lam_decay, 0 < lam_decay <= 1, "in (0, 1]"), ("lam_every", lam_every, lam_every > 0, "> 0"),
+            ("init_std", init_std, init_std >= 0, ">= 0"),
         ):
             if not ok or not math.isfinite(value):
-                raise ConfigError(
-                    f"distribution.{label} = {value!r} is out of range (see the docstring of softmax_relaxation)."
-                )
+                from coopt_core.errors import shown
+
+                raise ConfigError(f"distribution.{label}={shown(value)} is out of range: it must be {rule} and "
+                                  "finite.")
         self.alpha0, self.gamma, self.hard_after = float(alpha0), float(gamma), float(hard_after)
         self.lam0, self.lam_schedule = float(lam), lam_schedule
         self.lam_decay, self.lam_every = float(lam_decay), float(lam_every)

@@ -23,7 +23,7 @@ import torch
 from coopt_core.design_space import Design, DesignSpace
 from coopt_core.device import generator_device, resolve_device, to_numpy
 from coopt_core.distribution import DesignDistribution
-from coopt_core.errors import ConfigError, IncompatibleComponentsError
+from coopt_core.errors import ConfigError, IncompatibleComponentsError, shown
 
 
 @runtime_checkable
@@ -141,7 +141,7 @@ class GMMDistribution(DesignDistribution):
             ("lr", lr, lr > 0, "> 0"),
         ]:
             if not ok:
-                raise ConfigError(f"distribution.{key}={value!r} is out of range for 'gmm': it must be {rule}.")
+                raise ConfigError(f"distribution.{key}={shown(value)} is out of range for 'gmm': it must be {rule}.")
         self.low = torch.as_tensor(low, device=dev)
         self.high = torch.as_tensor(high, device=dev)
         self.dim = int(low.size)

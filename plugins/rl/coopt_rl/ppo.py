@@ -32,7 +32,7 @@ import torch
 
 from coopt_core.batch import DesignBatchEnv, EpisodeRecord
 from coopt_core.device import generator_device, to_device, to_numpy
-from coopt_core.errors import ConfigError
+from coopt_core.errors import ConfigError, shown
 from coopt_rl.normalizer import RunningMeanStd
 from coopt_rl.policy import GaussianMLPPolicy
 
@@ -62,14 +62,17 @@ class PPOConfig:
 
     def __post_init__(self) -> None:
         checks = [
-            ("n_steps", self.n_steps >= 1), ("epochs", self.epochs >= 1), ("minibatches", self.minibatches >= 1),
-            ("lr", self.lr > 0), ("lr_min", 0 < self.lr_min <= self.lr_max), ("target_kl", self.target_kl > 0),
-            ("gamma", 0 <= self.gamma < 1), ("gae_lambda", 0 <= self.gae_lambda <= 1), ("clip", self.clip > 0),
-            ("vf_coef", self.vf_coef >= 0), ("max_grad_norm", self.max_grad_norm > 0),
+            ("n_steps", self.n_steps >= 1, ">= 1"), ("epochs", self.epochs >= 1, ">= 1"),
+            ("minibatches", self.minibatches >= 1, ">= 1"), ("lr", self.lr > 0, "> 0"),
+            ("lr_min", 0 < self.lr_min <= self.lr_max, f"in (0, lr_max={self.lr_max:g}]"),
+            ("target_kl", self.target_kl > 0, "> 0"), ("gamma", 0 <= self.gamma < 1, "in [0, 1)"),
+            ("gae_lambda", 0 <= self.gae_lambda <= 1, "in [0, 1]"), ("clip", self.clip > 0, "> 0"),
+            ("vf_coef", self.vf_coef >= 0, ">= 0"), ("max_grad_norm", self.max_grad_norm > 0, "> 0"),
         ]
-        for key, ok in checks:
+        for key, ok, rule in checks:
             if not ok:
-                raise ConfigError(f"PPO parameter {key}={getattr(self, key)!r} is out of range.")
+                raise ConfigError(f"trainer.{key}={shown(getattr(self, key))} is out of range for 'ppo': it must be "
+                                  f"{rule}.")
 
     @classmethod
     def keys(cls) -> list[str]:

@@ -138,3 +138,16 @@ def test_trainer_renders_a_video_where_the_batch_can_render(tmp_path):
     assert out is not None and (tmp_path / "best.mp4").stat().st_size > 0
     ctx.simulator = ToySim()  # its batches cannot render: nothing written
     assert trainer.render(ctx.space.default(), str(tmp_path / "none"), seconds=1.0) is None
+
+
+def test_out_of_range_hyperparameters_name_the_range():
+    import pytest
+
+    from coopt_core.errors import ConfigError
+
+    for kwargs, fragment in [({"lr": -1.0}, "trainer.lr=-1.0 is out of range for 'ppo': it must be > 0."),
+                             ({"gamma": 1.0}, "trainer.gamma=1.0 is out of range for 'ppo': it must be in [0, 1)."),
+                             ({"clip": float("nan")}, "trainer.clip=nan")]:
+        with pytest.raises(ConfigError) as info:
+            PPOConfig(**kwargs)
+        assert fragment in str(info.value)

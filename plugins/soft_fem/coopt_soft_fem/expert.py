@@ -63,7 +63,8 @@ class ExpertGait(Algorithm):
         amplitude: Sine amplitude (kPa).
         mean: Sine mean (kPa).
         period: Sine period (s).
-        design: Design as JSON (default: the space's default, the expert design).
+        design: Design as JSON or the path of a JSON file holding one (a run's ``designs/best.json``);
+            default: the space's default, the expert design.
     """
 
     progress_unit = "phases"
@@ -84,7 +85,7 @@ class ExpertGait(Algorithm):
         if not isinstance(ctx.simulator, SoftFemSimulator):
             raise IncompatibleComponentsError(
                 f"'expert_gait' needs the soft_fem simulator; got '{ctx.simulator.name}'.")
-        self.design = ctx.space.default() if self.design_json is None else ctx.space.from_json(self.design_json)
+        self.design = ctx.space.default() if self.design_json is None else ctx.space.read_design(self.design_json)
 
     def step(self, ctx: RunContext) -> dict[str, Any]:
         phase = self.phases[len(self.results)]

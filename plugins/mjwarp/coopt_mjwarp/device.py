@@ -1,0 +1,65 @@
+"""Warp devices, the kernel cache, and torch views of Warp arrays.
+
+MuJoCo Warp compiles its kernels for each model structure on first use (about half a minute on a
+CPU for the first robot, a few seconds for each further topology); Warp keeps the compiled modules
+in its kernel cache on disk, so a later process loads them in milliseconds. The cache directory is
+Warp's default (``~/.cache/warp/<warp version>``) unless ``COOPT_WARP_CACHE`` names another, so that
+every process of a machine, and a CI job that keeps the directory, compiles each kernel once.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import torch
+import warp as wp
+
+from coopt_core.errors import ConfigError
+
+DEVICES = ("cpu", "cuda")
+"""Values of ``sim.device``."""
+
+_READY: dict[str, bool] = {}
+
+
+def init_warp() -> None:
+    """Initialise Warp once per process: quiet, with a stable kernel cache directory."""
+    if _READY.get("init"):
+        return
+    wp.config.quiet = True
+    wp.config.log_level = max(wp.config.log_level, wp.LOG_WARNING)  # no line per loaded kernel module
+    cache = os.environ.get("COOPT_WARP_CACHE")
+    if cache:
+        wp.config.kernel_cache_dir = cache
+    wp.init()
+    _READY["init"] = True
+
+
+def warp_device(name: str) -> Any:
+    """The Warp device of ``sim.device`` (``"cpu"`` or ``"cuda"``, or ``"cuda:1"``).
+
+    Raises:
+        ConfigError: For another name, or ``cuda`` on a machine without a CUDA device.
+    """
+    base = str(name).split(":")[0]
+    if base not in DEVICES:
+        from coopt_core.errors import did_you_mean
+
+        raise ConfigError(f"mjwarp: unknown device '{name}' (sim.device).{did_you_mean(str(name), DEVICES)} "
+                          "Valid devices: 'cpu', 'cuda' (or 'cuda:N').")
+    init_warp()
+    if base == "cuda" and not wp.is_cuda_available():
+        raise ConfigError(f"mjwarp: sim.device={name} but Warp finds no CUDA device on this machine; use "
+                          "sim.device=cpu, or +sim=mujoco for MuJoCo's CPU engine.")
+    return wp.get_device(str(name))
+
+
+def torch_device(device: Any) -> torch.device:
+    """The torch device of a Warp device (``wp.to_torch`` views live there)."""
+    return torch.device(wp.device_to_torch(device))
+
+
+def view(array: Any) -> torch.Tensor:
+    """A torch view of a Warp array (no copy); vector dtypes add a trailing dimension."""
+    return wp.to_torch(array, requires_grad=False)

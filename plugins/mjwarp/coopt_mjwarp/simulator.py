@@ -1,0 +1,71 @@
+"""The ``mjwarp`` simulator."""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from typing import ClassVar
+
+import numpy as np
+from coopt_robot.locomotion import RigidShard
+from coopt_robot.simulator import RigidSimulator
+from coopt_robot.spaces import robot_of
+
+from coopt_core.batch import BatchWorker
+from coopt_core.design_space import Design, DesignSpace
+from coopt_core.task import Task
+from coopt_mjwarp.shard import MjwarpShard
+
+
+class MjwarpSimulator(RigidSimulator):
+    """Articulated robots in MuJoCo Warp: a batch is one shard whose designs are grouped by structure,
+    each group one batched model stepped with one ``mujoco_warp.step`` call per physics step.
+
+    Models are the ``mujoco`` simulator's (same compiler, same solver and integrator settings); the
+    locomotion task's observations, rewards, terminations and resets are computed on the device
+    (:class:`~coopt_mjwarp.locomotion.DeviceLocomotion`). Single environments (``make_env``) use the
+    CPU task code over the same engine. Frames come from MuJoCo's renderer.
+
+    Args:
+        device: ``"cpu"`` (Warp's CPU device) or ``"cuda"`` / ``"cuda:N"`` (CUDA graphs per group).
+        width: Frame width.
+        height: Frame height.
+        workers: Unused (one shard holds the whole batch); kept for the ``sim`` group's common keys.
+        executor: ``"inline"`` only: the batch lives in this process, next to its device.
+    """
+
+    name = "mjwarp"
+    executors: ClassVar[tuple[str, ...]] = ("inline",)
+
+    def __init__(self, device: str = "cpu", width: int = 320, height: int = 240, workers: int | None = None,
+                 executor: str = "inline") -> None:
+        super().__init__(workers=workers, executor=executor, width=width, height=height)
+        from coopt_mjwarp.device import DEVICES
+
+        base = str(device).split(":")[0]
+        if base not in DEVICES:
+            from coopt_mjwarp.device import warp_device
+
+            warp_device(device)  # raises the ConfigError naming the valid devices
+        self.device = str(device)
+
+    def shard_factory(self) -> Callable[[], RigidShard]:
+        return functools.partial(MjwarpShard, device=self.device)
+
+    def batch_executor(self, n_designs: int):  # type: ignore[no-untyped-def]
+        from coopt_core.executor import InlineExecutor
+
+        return InlineExecutor(), 1
+
+    def _batch_workers(self, space: DesignSpace, designs: list[Design], task: Task, seed: int | None,
+                       slices: list[slice]) -> list[Callable[[], BatchWorker]]:
+        from coopt_mjwarp.worker import MjwarpWorkerFactory
+
+        t = self._task(task)
+        robots = [robot_of(space, d) for d in designs]
+        feats = np.stack([space.features(d) for d in designs]).astype(np.float32) if t.append_design else None
+        seeds = np.random.default_rng(seed).integers(0, 2**31 - 1, size=len(designs))
+        terrain = t.terrain_for(seed)
+        shared = None if terrain is t.terrain_obj else terrain
+        return [MjwarpWorkerFactory(self.device, robots[s], t, None if feats is None else feats[s],
+                                    [int(v) for v in seeds[s]], shared, s.start) for s in slices]

@@ -42,7 +42,8 @@ class TestCEMTrainer(ControllerTrainerContract):
 
 class ExampleAlgorithmContract(AlgorithmContract):
     @pytest.fixture(scope="class")
-    def registry(self, pendulum_registry: Registry) -> Registry:
+    @classmethod
+    def registry(cls, pendulum_registry: Registry) -> Registry:
         return pendulum_registry
 
 

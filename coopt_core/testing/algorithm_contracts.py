@@ -105,14 +105,16 @@ class AlgorithmContract:
 
     # -- fixtures -----------------------------------------------------------------------------
     @pytest.fixture(scope="class")
-    def registry(self) -> Registry:
+    @classmethod
+    def registry(cls) -> Registry:
         """The plugin registry of the runs."""
         return Registry()
 
     @pytest.fixture(scope="class")
-    def run_config(self, registry: Registry, tmp_path_factory: pytest.TempPathFactory) -> DictConfig:
+    @classmethod
+    def run_config(cls, registry: Registry, tmp_path_factory: pytest.TempPathFactory) -> DictConfig:
         """The config of the tiny run."""
-        cfg = self.make_config(registry, tmp_path_factory.mktemp("inputs"))
+        cfg = cls().make_config(registry, tmp_path_factory.mktemp("inputs"))
         with open_dict(cfg):
             cfg.progress = False
             if cfg.get("threads") is None:
@@ -120,7 +122,8 @@ class AlgorithmContract:
         return cfg
 
     @pytest.fixture(scope="class")
-    def finished_run(self, registry: Registry, run_config: DictConfig,
+    @classmethod
+    def finished_run(cls, registry: Registry, run_config: DictConfig,
                      tmp_path_factory: pytest.TempPathFactory) -> Path:
         """The directory of one uninterrupted run of :func:`run_config`."""
         run_dir = tmp_path_factory.mktemp("uninterrupted")

@@ -59,8 +59,9 @@ class ToyAlgorithmContract(AlgorithmContract):
     module = ""
 
     @pytest.fixture(scope="class")
-    def registry(self) -> Registry:
-        pytest.importorskip(self.module)  # the `baselines` extra
+    @classmethod
+    def registry(cls) -> Registry:
+        pytest.importorskip(cls.module)  # the `baselines` extra
         import coopt_rl.plugin
 
         return Registry(plugins=[coopt_rl.plugin, ToyPlugin()], load_entry_points=False)

@@ -43,7 +43,8 @@ class TestSACTrainer(ControllerTrainerContract):
 
 class SoftFemAlgorithmContract(AlgorithmContract):
     @pytest.fixture(scope="class")
-    def registry(self, tiny_cache) -> Registry:
+    @classmethod
+    def registry(cls, tiny_cache) -> Registry:
         return Registry()
 
 

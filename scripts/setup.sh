@@ -9,6 +9,11 @@ if command -v apt-get >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
     apt-get update -qq >/dev/null
     DEBIAN_FRONTEND=noninteractive apt-get install -y -qq libosmesa6 ffmpeg >/dev/null
   fi
+  # headless Chromium, for the test that opens report.html in a browser; optional (the test is skipped without it)
+  if ! command -v chromium >/dev/null 2>&1; then
+    { apt-get update -qq >/dev/null && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; } \
+      2>/dev/null || echo "setup: chromium was not installed; tests/test_report_html.py will be skipped" >&2
+  fi
 fi
 
 PY=${PYTHON:-python3}

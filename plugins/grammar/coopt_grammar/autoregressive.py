@@ -17,6 +17,10 @@ probabilities sum to one over the space's designs.
 
 The update is the thesis's PPO on designs (table 4.1): 2 epochs, clip 0.2, entropy bonus 0.02,
 max gradient norm 0.1, AdamW (lr 0.001, weight decay 0.018), with normalized returns as advantages.
+
+Devices: the network lives on ``device``; partial graphs are tokenized on the host and copied to it,
+and rules are drawn on the generator's device (the run's CPU generator), so a seed gives the same
+designs on every device.
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ import torch
 from torch import nn
 
 from coopt_core.design_space import Design, DesignSpace
+from coopt_core.device import generator_device, resolve_device
 from coopt_core.distribution import DesignDistribution
 from coopt_core.errors import IncompatibleComponentsError
 from coopt_grammar.derivation import Derivation
@@ -63,6 +68,8 @@ class GrammarTransformerDistribution(DesignDistribution):
         max_grad_norm: Gradient clipping (the thesis: 0.1).
         seed: Seed of the initial weights.
         baseline_decay: Unused by the PPO update (kept for the base class).
+        device: Where the network lives (``auto``, ``cpu``, ``cuda``, ``cuda:N``); None: the run's
+            ``device`` (the CPU outside a run). The initial weights are drawn on the CPU and moved.
     """
 
     accepts: ClassVar[tuple[str, ...]] = ("graph", "articulated")
@@ -81,6 +88,7 @@ class GrammarTransformerDistribution(DesignDistribution):
         max_grad_norm: float = 0.1,
         seed: int = 0,
         baseline_decay: float = 0.0,
+        device: str | None = None,
     ) -> None:
         super().__init__(space, lr=lr, baseline_decay=baseline_decay)
         from coopt_grammar.space import GrammarDesignSpace
@@ -114,6 +122,12 @@ class GrammarTransformerDistribution(DesignDistribution):
             self.encoder = nn.TransformerEncoder(layer, layers, enable_nested_tensor=False)
             self.decoder = nn.Sequential(nn.Linear(d_model, d_model), nn.ReLU(), nn.Linear(d_model, d_model))
             self.rule_emb = nn.Parameter(torch.randn(len(self.rule_names), d_model) / math.sqrt(d_model))
+        self.to(resolve_device(device))
+
+    @property
+    def device(self) -> torch.device:
+        """The device of the network."""
+        return self.rule_emb.device
 
     # -- partial derivations -----------------------------------------------------------------
     def _max_tokens(self) -> int:
@@ -209,10 +223,12 @@ class GrammarTransformerDistribution(DesignDistribution):
             syms[b, : len(s)] = torch.tensor(s)
             states[b, : len(s)] = torch.tensor(st)
             pad[b, : len(s)] = False
-        x = self.symbol_emb(syms) + self.state_emb(states) + self.pos_emb(torch.arange(length))[None]
+        dev = self.device
+        syms, states, pad = syms.to(dev), states.to(dev), pad.to(dev)
+        x = self.symbol_emb(syms) + self.state_emb(states) + self.pos_emb(torch.arange(length, device=dev))[None]
         h = self.encoder(x, src_key_padding_mask=pad)
-        at = torch.tensor([i for _, _, i in batch])
-        q = self.decoder(h[torch.arange(len(batch)), at])
+        at = torch.tensor([i for _, _, i in batch], device=dev)
+        q = self.decoder(h[torch.arange(len(batch), device=dev), at])
         logits = q @ self.rule_emb.T
         return logits.masked_fill(~masks, -math.inf)
 
@@ -241,19 +257,20 @@ class GrammarTransformerDistribution(DesignDistribution):
         steps, owner = replay if replay is not None else self._replay(designs)
         logits = self._logits([(s, st, at) for s, st, at, _, _ in steps], torch.stack([m for *_, m, _ in steps]))
         logp_all = torch.log_softmax(logits, dim=-1)
-        chosen = torch.tensor([c for *_, c in steps])
-        logp = logp_all[torch.arange(len(steps)), chosen]
+        dev = self.device
+        chosen = torch.tensor([c for *_, c in steps], device=dev)
+        logp = logp_all[torch.arange(len(steps), device=dev), chosen]
         probs = logp_all.exp()
         ent = -(probs * logp_all.masked_fill(~torch.isfinite(logp_all), 0.0)).sum(-1)
-        idx = torch.tensor(owner)
-        total_logp = torch.zeros(len(designs)).index_add(0, idx, logp)
-        total_ent = torch.zeros(len(designs)).index_add(0, idx, ent)
+        idx = torch.tensor(owner, device=dev)
+        total_logp = torch.zeros(len(designs), device=dev).index_add(0, idx, logp)
+        total_ent = torch.zeros(len(designs), device=dev).index_add(0, idx, ent)
         return total_logp, total_ent
 
     # -- DesignDistribution ------------------------------------------------------------------
     def _sample(self, n: int, generator: torch.Generator | None) -> tuple[list[Design], torch.Tensor]:
         roots = [_Partial(START_RULE, [None] * len(self.grammar.slots(START_RULE))) for _ in range(n)]
-        logp = torch.zeros(n)
+        logp = torch.zeros(n, device=self.device)
         active = list(range(n))
         while active:
             batch, masks, live = [], [], []
@@ -267,10 +284,11 @@ class GrammarTransformerDistribution(DesignDistribution):
             if not live:
                 break
             lp = torch.log_softmax(self._logits(batch, torch.stack(masks)), dim=-1)
-            picks = torch.multinomial(lp.exp(), 1, generator=generator).squeeze(1)
+            picks = torch.multinomial(lp.exp().to(generator_device(generator)), 1, generator=generator).squeeze(1)
             for j, k in enumerate(live):
-                r = self.rule_names[int(picks[j])]
-                logp[k] += lp[j, picks[j]]
+                pick = int(picks[j])
+                r = self.rule_names[pick]
+                logp[k] += lp[j, pick]
                 self._fill(roots[k], r, len(self.grammar.slots(r)))
             active = live
         return [self._to_derivation(r) for r in roots], logp
@@ -307,7 +325,7 @@ class GrammarTransformerDistribution(DesignDistribution):
         if len(designs) != len(returns) or not len(designs):
             raise ValueError("update needs one return per design and at least one design")
         ds = [self.space.validate(d) for d in designs]
-        r = torch.as_tensor(np.asarray(returns, dtype=np.float32))
+        r = torch.as_tensor(np.asarray(returns, dtype=np.float32), device=self.device)
         adv = (r - r.mean()) / (r.std() + 1e-8) if len(r) > 1 else torch.zeros_like(r)
         replay = self._replay(ds)
         with torch.no_grad():

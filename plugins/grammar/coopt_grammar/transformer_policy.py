@@ -21,6 +21,10 @@ padding beyond a design's own entries is ignored, so outputs for real DoFs do no
 is in the batch (tested). The design is recovered from the design features
 (:meth:`GrammarDesignSpace.decode_features`), so the controller takes the same ``(obs, features)``
 inputs as an MLP policy.
+
+Devices: the module computes on the device of its inputs (the trainer moves it and its inputs to its
+``device``); the per-design token data are built on the host once per design and copied to that
+device per forward pass, and the design features are read back to the host to find the designs.
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ import torch
 from torch import nn
 
 from coopt_core.controller import Controller
+from coopt_core.device import generator_device
 
 GEOMS = 2  # capsules per body in the N-LIMB grammar (body + shoulder mount)
 DOFS = 3  # hinges per joint (a ball joint is three)
@@ -198,9 +203,10 @@ class MorphologyTransformerPolicy(Controller):
 
     def _batch(self, obs: torch.Tensor, designs: list[Any]) -> dict[str, torch.Tensor]:
         # rows of a PPO minibatch repeat a few designs: stack each design's static data once
+        dev = obs.device
         keys = [id(d) for d in designs]  # decode() returns one object per distinct design
         unique: dict[int, int] = {}
-        inverse = torch.tensor([unique.setdefault(k, len(unique)) for k in keys])
+        inverse = torch.tensor([unique.setdefault(k, len(unique)) for k in keys], device=dev)
         lays_u = [self.layout(d) for d in {k: d for k, d in zip(keys, designs)}.values()]
         b, t = len(designs), max(lay.tokens for lay in lays_u)
 
@@ -209,18 +215,19 @@ class MorphologyTransformerPolicy(Controller):
             out = np.full((len(arrs), t, *arrs[0].shape[1:]), fill, dtype=arrs[0].dtype)
             for i, a in enumerate(arrs):
                 out[i, : a.shape[0]] = a
-            return torch.from_numpy(out)[inverse]
+            return torch.from_numpy(out).to(dev)[inverse]
 
-        tok_mask = torch.arange(t)[None, :] < torch.tensor([lay.tokens for lay in lays_u])[inverse][:, None]
+        tokens = torch.tensor([lay.tokens for lay in lays_u], device=dev)
+        tok_mask = torch.arange(t, device=dev)[None, :] < tokens[inverse][:, None]
         dof_obs = stack("dof_obs", -1)
         foot_obs = stack("foot_obs", -1)
-        rows = torch.arange(b)
+        rows = torch.arange(b, device=dev)
         gathered = obs[rows[:, None, None, None], dof_obs.clamp_min(0)] * (dof_obs >= 0)
         foot = obs[rows[:, None], foot_obs.clamp_min(0)] * (foot_obs >= 0)
         terrain = None
         if self.terrain_dim:
-            start = torch.tensor([lay.obs_size for lay in lays_u])[inverse]
-            idx = start[:, None] + torch.arange(self.terrain_dim)[None]
+            start = torch.tensor([lay.obs_size for lay in lays_u], device=dev)[inverse]
+            idx = start[:, None] + torch.arange(self.terrain_dim, device=dev)[None]
             terrain = obs[rows[:, None], idx]
         return {
             "geom": stack("geom", 0.0), "geom_mask": stack("geom_mask", False), "inertia": stack("inertia", 0.0),
@@ -234,24 +241,26 @@ class MorphologyTransformerPolicy(Controller):
         """Action means ``(B, act_dim)`` (zero at padding) and values ``(B,)`` for raw padded observations."""
         x = self._batch(obs, designs)
         b, t = x["tok_mask"].shape
+        dev = obs.device
         geom = (self.geom_enc(x["geom"]) * x["geom_mask"][..., None]).sum(-2)
         dof_e = self.dof_enc(x["dof"]) * x["dof_mask"][..., None]
         state = self.state_enc(torch.cat([x["torso"][:, None].expand(b, t, -1), x["foot"][..., None]], -1))
         tokens = torch.cat([geom, dof_e.sum(-2), self.inertia_enc(x["inertia"]), state], -1)
-        h = self.drop(self.token_proj(tokens) + self.pos_emb(torch.arange(t))[None])
+        h = self.drop(self.token_proj(tokens) + self.pos_emb(torch.arange(t, device=dev))[None])
         h = self.encoder(h, src_key_padding_mask=~x["tok_mask"])
         if self.terrain_enc is not None:
             h = torch.cat([h, self.terrain_enc(x["terrain"].float())[:, None].expand(b, t, -1)], -1)
         m = x["tok_mask"]
         # decoders run on real tokens and real degrees of freedom only
-        per_token = torch.zeros(b, t)
+        per_token = torch.zeros(b, t, device=dev)
         per_token[m] = self.value_head(h[m]).squeeze(-1)
         value = per_token.sum(-1) / m.sum(-1)
         real = x["dof_mask"]
         dof_in = torch.cat([h[:, :, None].expand(b, t, DOFS, -1)[real], dof_e[real]], -1)
         act_dim = max(self.act_dim, int(x["act_index"].max()) + 1)
-        rows = torch.arange(b)[:, None, None].expand(b, t, DOFS)[real]
-        mean = torch.zeros(b, act_dim).index_put((rows, x["act_index"][real]), self.action_head(dof_in).squeeze(-1))
+        rows = torch.arange(b, device=dev)[:, None, None].expand(b, t, DOFS)[real]
+        mean = torch.zeros(b, act_dim, device=dev).index_put((rows, x["act_index"][real]),
+                                                             self.action_head(dof_in).squeeze(-1))
         return mean, value
 
     def decode(self, feats: torch.Tensor) -> list[Any]:
@@ -299,11 +308,15 @@ class MorphologyTransformerPolicy(Controller):
     @torch.no_grad()
     def act(self, obs: torch.Tensor, feats: torch.Tensor, obs_mask: torch.Tensor | None = None,
             deterministic: bool = True, generator: torch.Generator | None = None) -> torch.Tensor:
-        """Actions in [-1, 1] (the mean when ``deterministic``)."""
-        mean, _ = self.forward(self.inputs(obs, feats, obs_mask))
+        """Actions in [-1, 1] (the mean when ``deterministic``), on the device of ``obs``; computed on the
+        policy's device, with the noise drawn on the generator's."""
+        dev = self.log_std.device
+        mask = None if obs_mask is None else obs_mask.to(dev)
+        mean, _ = self.forward(self.inputs(obs.to(dev), feats.to(dev), mask))
         if not deterministic:
-            mean = mean + self.log_std.exp() * torch.randn(mean.shape, generator=generator)
-        return mean.clamp(-1.0, 1.0)
+            noise = torch.randn(mean.shape, generator=generator, device=generator_device(generator))
+            mean = mean + self.log_std.exp() * noise.to(dev)
+        return mean.clamp(-1.0, 1.0).to(obs.device)
 
 
 def morphology_transformer_policy(obs_dim: int, act_dim: int, feat_dim: int, space: Any, task: Any,

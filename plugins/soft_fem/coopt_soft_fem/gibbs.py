@@ -9,6 +9,7 @@ import numpy as np
 import torch
 
 from coopt_core.design_space import Design, DesignSpace
+from coopt_core.device import generator_device, resolve_device, to_numpy
 from coopt_core.distribution import DesignDistribution
 from coopt_core.errors import ConfigError, IncompatibleComponentsError
 
@@ -60,12 +61,15 @@ class GibbsDistribution(DesignDistribution):
         decay_end: Env steps at which the target reaches ``final_entropy``.
         final_entropy: Final entropy target (nats).
         initial_return: ``R`` of designs not yet evaluated.
+        device: Where the table lives (``auto``, ``cpu``, ``cuda``, ``cuda:N``); None: the run's
+            ``device`` (the CPU outside a run). Designs are drawn on the generator's device.
     """
 
     accepts: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, space: DesignSpace, decay_start: int = 200_000, decay_end: int = 950_000,
-                 final_entropy: float = 0.0, initial_return: float = 0.0, **kwargs: Any) -> None:
+                 final_entropy: float = 0.0, initial_return: float = 0.0, device: str | None = None,
+                 **kwargs: Any) -> None:
         super().__init__(space, **kwargs)
         if not space.is_finite:
             raise IncompatibleComponentsError(
@@ -79,6 +83,7 @@ class GibbsDistribution(DesignDistribution):
         self.register_buffer("returns", torch.full((self.n,), float(initial_return), dtype=torch.float64))
         self.register_buffer("beta", torch.zeros((), dtype=torch.float64))
         self.register_buffer("env_steps", torch.zeros((), dtype=torch.int64))
+        self.to(resolve_device(device))
 
     def target_entropy(self, env_steps: int) -> float:
         """The entropy target after ``env_steps`` steps."""
@@ -93,16 +98,17 @@ class GibbsDistribution(DesignDistribution):
         return torch.softmax(self.beta * self.returns, dim=0)
 
     def _refit(self) -> None:
-        r = self.returns.numpy()
+        r = to_numpy(self.returns)
         self.beta.fill_(beta_for_entropy(r, self.target_entropy(int(self.env_steps))))
 
     def _sample(self, n: int, generator: torch.Generator | None) -> tuple[list[Design], torch.Tensor]:
         p = self.probs()
-        idx = torch.multinomial(p, n, replacement=True, generator=generator)
+        idx = torch.multinomial(p.to(generator_device(generator)), n, replacement=True, generator=generator)
+        idx = idx.to(p.device)
         return [self.designs[int(i)] for i in idx], torch.log(p[idx]).float()
 
     def _log_prob(self, designs: list[Design]) -> torch.Tensor:
-        idx = torch.as_tensor([self.space.index(d) for d in designs])
+        idx = torch.as_tensor([self.space.index(d) for d in designs], device=self.returns.device)
         return torch.log(self.probs()[idx]).float()
 
     def _mode(self) -> Design:
@@ -112,7 +118,7 @@ class GibbsDistribution(DesignDistribution):
         return self.designs[int(pick)]
 
     def _entropy(self) -> float:
-        return entropy_of(float(self.beta), self.returns.numpy())
+        return entropy_of(float(self.beta), to_numpy(self.returns))
 
     def update(self, designs: Sequence[Design], returns: Sequence[float]) -> dict[str, float]:
         """Record the latest return of each design and re-solve beta."""
@@ -133,7 +139,7 @@ class GibbsDistribution(DesignDistribution):
         Returns:
             The mean return of each non-empty bin and the bin's total probability (summing to 1).
         """
-        r, p = self.returns.numpy(), self.probs().numpy()
+        r, p = to_numpy(self.returns), to_numpy(self.probs())
         edges = np.linspace(r.min(), r.max() + 1e-12, bins + 1)
         which = np.clip(np.searchsorted(edges, r, side="right") - 1, 0, bins - 1)
         mass = np.bincount(which, weights=p, minlength=bins)

@@ -17,6 +17,7 @@ from torch import nn
 
 from coopt_core.controller import Controller
 from coopt_core.design_space import Design
+from coopt_core.device import generator_device, resolve_device, to_device, to_numpy
 from coopt_core.errors import ConfigError
 from coopt_core.trainer import ControllerTrainer, TrainResult
 
@@ -58,7 +59,10 @@ class SACPolicy(Controller):
         if deterministic:
             u = mu
         else:
-            noise = torch.randn(mu.shape, generator=generator) if generator is not None else torch.randn_like(mu)
+            if generator is None:
+                noise = torch.randn_like(mu)
+            else:  # drawn on the generator's device (the CPU), so a seed acts the same on every device
+                noise = torch.randn(mu.shape, generator=generator, device=generator_device(generator)).to(mu.device)
             u = mu + std * noise
         a = torch.tanh(u)
         logp = (-0.5 * ((u - mu) / std) ** 2 - log_std - 0.5 * np.log(2 * np.pi)).sum(-1)
@@ -84,9 +88,11 @@ class Replay:
             self.pos = (p + 1) % self.capacity
             self.size = min(self.size + 1, self.capacity)
 
-    def sample(self, n: int, rng: np.random.Generator):
+    def sample(self, n: int, rng: np.random.Generator, device: torch.device | None = None):
+        """A minibatch of ``n`` transitions drawn with ``rng``, as tensors on ``device`` (default: the CPU)."""
         idx = rng.integers(0, self.size, size=n)
-        return tuple(torch.as_tensor(x[idx]) for x in (self.s, self.a, self.r, self.s2, self.d))
+        device = device or torch.device("cpu")
+        return tuple(to_device(x[idx], device) for x in (self.s, self.a, self.r, self.s2, self.d))
 
     def state(self) -> dict[str, Any]:
         n = self.size
@@ -108,6 +114,11 @@ class SACTrainer(ControllerTrainer):
     from ``ctx.torch_gen`` by :meth:`setup` and saved by :meth:`state_dict`. Torch's global
     generator is left as it was.
 
+    Devices: the networks, the temperature and the updates live on ``device``; the replay buffer
+    stays in host memory and each minibatch is copied to the device once. The weights are
+    initialized on the CPU and moved, and the generators are CPU generators whose draws are moved,
+    so a seed gives the same initial networks and the same random numbers on every device.
+
     Args:
         hidden: Hidden sizes of policy and Q networks.
         buffer_size: Replay capacity.
@@ -120,12 +131,14 @@ class SACTrainer(ControllerTrainer):
         updates_per_step: Gradient updates per environment timestep collected.
         init_alpha: Initial entropy temperature.
         threads: Torch threads (null: leave as set by the runner).
+        device: Where the networks and updates live (``auto``, ``cpu``, ``cuda``, ``cuda:N``); None: the
+            run's ``device`` (the CPU outside a run).
     """
 
     def __init__(self, hidden: Sequence[int] = (400, 200, 100), buffer_size: int = 100_000, batch_size: int = 512,
                  gamma: float = 0.95, policy_lr: float = 6e-4, q_lr: float = 2e-3, tau: float = 0.01,
                  learning_starts: int = 10_000, updates_per_step: float = 1.0, init_alpha: float = 0.1,
-                 threads: int | None = None) -> None:
+                 threads: int | None = None, device: str | None = None) -> None:
         if not 0 < gamma <= 1 or not 0 < tau <= 1:
             raise ConfigError(f"trainer.gamma and trainer.tau must lie in (0, 1]; got {gamma}, {tau}.")
         if batch_size < 1 or buffer_size < batch_size:
@@ -136,6 +149,7 @@ class SACTrainer(ControllerTrainer):
         self.learning_starts, self.updates_per_step = int(learning_starts), float(updates_per_step)
         self.init_alpha = float(init_alpha)
         self.threads = threads
+        self.device = resolve_device(device)
 
     # -- setup ---------------------------------------------------------------------------------
     def _setup(self, ctx: RunContext) -> None:
@@ -156,8 +170,10 @@ class SACTrainer(ControllerTrainer):
             self.q2 = mlp(self.in_dim + self.act_dim, self.hidden, 1)
             self.gen = torch.Generator()
             self.gen.set_state(torch.get_rng_state())
+        for net in (self.controller, self.q1, self.q2):
+            net.to(self.device)
         self.q1_t, self.q2_t = copy.deepcopy(self.q1), copy.deepcopy(self.q2)
-        self.log_alpha = torch.tensor(float(np.log(self.init_alpha)), requires_grad=True)
+        self.log_alpha = torch.tensor(float(np.log(self.init_alpha)), device=self.device, requires_grad=True)
         self.pi_opt = torch.optim.Adam(self.controller.parameters(), lr=self.policy_lr)
         self.q_opt = torch.optim.Adam([*self.q1.parameters(), *self.q2.parameters()], lr=self.q_lr)
         self.a_opt = torch.optim.Adam([self.log_alpha], lr=self.policy_lr)
@@ -171,14 +187,14 @@ class SACTrainer(ControllerTrainer):
 
     def _act(self, feats: np.ndarray, obs: np.ndarray, deterministic: bool) -> np.ndarray:
         """Policy actions in [-1, 1] for rows of design features and observations (sampled from ``ctx.torch_gen``)."""
-        x = torch.as_tensor(self._inputs(feats, obs))
+        x = to_device(self._inputs(feats, obs), self.device)
         with torch.no_grad():
             if deterministic:
-                return self.controller(x, deterministic=True)[0].numpy()
-            return self.controller(x, generator=self.ctx.torch_gen)[0].numpy()
+                return to_numpy(self.controller(x, deterministic=True)[0])
+            return to_numpy(self.controller(x, generator=self.ctx.torch_gen)[0])
 
     def _update(self) -> dict[str, float]:
-        s, a, r, s2, d = self.replay.sample(self.batch_size, self.ctx.np_rng)
+        s, a, r, s2, d = self.replay.sample(self.batch_size, self.ctx.np_rng, self.device)
         alpha = self.log_alpha.exp().detach()
         with torch.no_grad():
             a2, logp2 = self.controller(s2, generator=self.gen)

@@ -35,7 +35,7 @@ VIDEO_SUFFIXES = (".mp4", ".webm")
 LOG_LINES = 300
 """How many of ``coopt.log``'s last lines the report shows."""
 _FRAME = re.compile(r"^(.*?)[_-]?\d+$")
-_COMMAND = re.compile(r"^\[coopt\] (coopt \S+ .*?) \((\d{4}-\d\d-\d\d \d\d:\d\d:\d\d)\)$")
+_COMMAND = re.compile(r"^\[coopt\] (coopt \S+(?: .*?)?) \((\d{4}-\d\d-\d\d \d\d:\d\d:\d\d)\)$")
 _WARNING = re.compile(r"^\S+:\d+: \w*Warning: ")
 
 STYLE = """
@@ -228,7 +228,8 @@ def verdict(run_dir: Path, summary: dict[str, Any] | None) -> tuple[str, str]:
     progress = run_progress(run_dir) or "no checkpoint"
     errors = [line for line in last_part if line.startswith("coopt: error")]
     if errors:
-        return "failed", f"Failed ({progress}): {errors[-1][len('coopt: error'):].lstrip(' :')}{noted}"
+        message = errors[-1][len("coopt: error"):].lstrip(" :").rstrip(". ")
+        return "failed", f"Failed ({progress}): {message}.{noted}"
     return "unfinished", (f"Unfinished ({progress}); continue it with: coopt resume {run_dir}.{noted}")
 
 

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from coopt_core.report_html import REPORT, write_run_report
+from coopt_core.report_html import REPORT, run_commands, verdict, write_run_report
 
 CHROMIUM = next((p for p in (shutil.which("chromium"), shutil.which("chromium-browser"),
                              shutil.which("google-chrome")) if p), None)
@@ -272,3 +272,19 @@ def test_coopt_compare_writes_a_report_with_the_table_and_the_best_run(browser, 
     assert "2 runs in 1 group; highest return: 7 (1)." in check["text"]
     assert "skipping run" in check["text"] and "broken" in check["text"]  # the damaged run is named
     assert "Best run: 1" in check["text"]
+
+
+def test_a_run_whose_last_part_failed_says_so_and_names_each_command(tmp_path):
+    run = make_run(tmp_path / "run", finished=False, media=False)
+    with open(run / "coopt.log", "a") as fh:
+        fh.write("[coopt] coopt resume runs/x (2026-12-25 03:10:00)\n/a/b.py:3: UserWarning: slow\n"
+                 "coopt: error: The run setting seed=-1 is not valid.\n")
+    assert verdict(run, None) == ("failed", "Failed (no checkpoint): The run setting seed=-1 is not valid. "
+                                            "coopt.log holds 1 warning.")
+    assert run_commands(run) == [("coopt run +space=toy +sim=toysim seed=0", "2026-12-25 03:00:00"),
+                                 ("coopt resume runs/x", "2026-12-25 03:10:00")]
+    (run / "coopt.log").unlink()  # an older run: the command from Hydra's record of the overrides
+    (run / ".hydra").mkdir()
+    (run / ".hydra" / "overrides.yaml").write_text("- +space=toy\n- seed=0\n")
+    assert run_commands(run) == [("coopt run +space=toy seed=0", "")]
+    assert verdict(run, None)[0] == "unfinished"

@@ -20,6 +20,10 @@ keep_checkpoints: []
 top_k: 5
 # Show a progress bar on the terminal.
 progress: true
+# Experiment trackers that receive every record of metrics.jsonl, the config and the summary
+# (docs/tracking.md): tensorboard (event files in <run>/tb/), mlflow, or a plugin's; [] for none.
+# A logger with settings: loggers=[tensorboard,{name:mlflow,tracking_uri:'file:///abs/mlruns'}].
+loggers: [tensorboard]
 # A run directory that already holds a run (a summary.json, metrics.jsonl or checkpoint) is refused:
 # continue it with `coopt resume DIR` or choose another directory. true = delete that run's files and
 # start over there (in a sweep: each job's directory).

@@ -71,6 +71,11 @@ def register_algorithms(register: Register) -> None:
 
 
 @hookspec
+def register_loggers(register: Register) -> None:
+    """Register :class:`~coopt_core.loggers.RunLogger` factories (chosen with the run-level ``loggers`` list)."""
+
+
+@hookspec
 def register_config_dirs() -> list[str]:  # type: ignore[empty-body]
     """Return Hydra search-path entries holding this plugin's config groups, e.g. ``["pkg://my_pkg.conf"]``."""
 
@@ -88,6 +93,17 @@ def component_hooks() -> dict[str, str]:
     }
 
 
+def run_level_hooks() -> dict[str, str]:
+    """Map each component type that a run-level key chooses (not a config group: no YAML file, its
+    settings are the factory's keyword defaults) to the hook that registers it."""
+    return {"logger": "register_loggers"}
+
+
+def all_component_hooks() -> dict[str, str]:
+    """:func:`component_hooks` and :func:`run_level_hooks`: every type the registry holds."""
+    return {**component_hooks(), **run_level_hooks()}
+
+
 COMPONENT_LABELS: dict[str, str] = {
     "space": "design space",
     "sim": "simulator",
@@ -96,5 +112,6 @@ COMPONENT_LABELS: dict[str, str] = {
     "distribution": "design distribution",
     "trainer": "trainer",
     "algorithm": "algorithm",
+    "logger": "run logger",
 }
 

@@ -121,10 +121,10 @@ class Registry:
     def __init__(self, plugins: Iterable[Any] = (), load_entry_points: bool = True) -> None:
         self.pm = pluggy.PluginManager(hookspecs.PROJECT)
         self.pm.add_hookspecs(hookspecs)
-        self.components: dict[str, dict[str, Component]] = {t: {} for t in hookspecs.component_hooks()}
-        self.retired: dict[str, dict[str, str]] = {t: {} for t in hookspecs.component_hooks()}
+        self.components: dict[str, dict[str, Component]] = {t: {} for t in hookspecs.all_component_hooks()}
+        self.retired: dict[str, dict[str, str]] = {t: {} for t in hookspecs.all_component_hooks()}
         self.broken: list[BrokenPlugin] = []
-        self.conflicts: dict[str, dict[str, Conflict]] = {t: {} for t in hookspecs.component_hooks()}
+        self.conflicts: dict[str, dict[str, Conflict]] = {t: {} for t in hookspecs.all_component_hooks()}
         self.packages: dict[str, str] = {}
         """The distribution (package) of each entry-point plugin, by plugin name."""
         self.disabled = {p.strip() for p in os.environ.get(DISABLE_ENV, "").split(",") if p.strip()}
@@ -174,7 +174,7 @@ class Registry:
             self.broken.append(BrokenPlugin(name, f"bad hook: {exc}"))
 
     def _collect(self) -> None:
-        for ctype, hook_name in hookspecs.component_hooks().items():
+        for ctype, hook_name in hookspecs.all_component_hooks().items():
             for impl in getattr(self.pm.hook, hook_name).get_hookimpls():
                 self._call_impl(impl, ctype)
 

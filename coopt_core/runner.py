@@ -47,6 +47,8 @@ from coopt_core.checkpoint import (
 )
 from coopt_core.device import DEVICE_OPTIONS, resolve_device
 from coopt_core.errors import ConfigError, CooptError
+from coopt_core.loggers import EngineWarnings, build_loggers
+from coopt_core.loggers.engine import write_engine_report
 from coopt_core.metrics import MetricsWriter, read_metrics
 from coopt_core.plots import plot_metrics, plot_sampled_returns, plot_weighted_returns
 from coopt_core.progress import ProgressBar
@@ -187,12 +189,14 @@ class Run:
         """
         check_run_settings(self.cfg)
         keep = keep_fractions(self.cfg.get("keep_checkpoints"))
+        loggers = build_loggers(self.cfg.get("loggers"), self.registry)  # checked before anything is written
         if not resume:
             if holds_run(self.run_dir) and not self.cfg.get("overwrite", False):
                 raise existing_run_error(self.run_dir)
             clear_run(self.run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True)
-        iteration, checkpoint, finished = 0, None, False
+        iteration, checkpoint, finished, summarized = 0, None, False, False
+        engine = EngineWarnings().start()
         try:
             ctx, algo = self._build()
             wall = 0.0
@@ -209,6 +213,8 @@ class Run:
                 if (self.run_dir / "metrics.jsonl").exists():
                     (self.run_dir / "metrics.jsonl").unlink()
                 atomic_write_bytes(self.run_dir / "config.yaml", OmegaConf.to_yaml(self.cfg, resolve=True).encode())
+            config = OmegaConf.to_container(self.cfg, resolve=True)
+            loggers.start(self.run_dir, config, None if checkpoint is None else algo.progress()[0])  # type: ignore[arg-type]
             bar = ProgressBar(algo, enabled=bool(self.cfg.get("progress", True)) and sys.stderr.isatty())
             every = int(self.cfg.get("checkpoint_every", 1))
             done_here = 0
@@ -222,8 +228,11 @@ class Run:
                     done_here += 1
                     done, total = algo.progress()
                     record = {"iteration": iteration, "progress": done, "wall_time": time.perf_counter() - start}
-                    writer.write({**record, **metrics})
+                    record = to_jsonable({**record, **metrics})
+                    writer.write(record)
+                    loggers.log_iteration(record)
                     bar.update(metrics)
+                    self._report_engine_warnings(engine, f"iteration {iteration}")
                     due_keeps = [f for f in keep if done >= f * total and not self._kept(f).exists()]
                     if iteration % every == 0 or algo.finished or due_keeps:
                         self._checkpoint(ctx, algo, iteration, time.perf_counter() - start)
@@ -235,10 +244,25 @@ class Run:
                 ray_executor.shutdown()  # a local Ray started for this run; a cluster keeps running
             finished = True
             result = algo.result(ctx)
-            self._finish(ctx, algo, result, iteration, time.perf_counter() - start)
+            self._report_engine_warnings(engine, "the final evaluation")
+            summary = self._finish(ctx, algo, result, iteration, time.perf_counter() - start)
+            loggers.log_summary(summary, algo.progress()[0])
+            summarized = True
         except KeyboardInterrupt:
             raise RunInterrupted(self.run_dir, iteration, checkpoint, finished) from None
+        finally:
+            loggers.close(finished=summarized)
+            engine.stop()
         return result
+
+    def _report_engine_warnings(self, engine: EngineWarnings, when: str) -> None:
+        """One counted line per kind of engine warning on the terminal, their texts in ``coopt.log``."""
+        tallies = engine.take()
+        if tallies:
+            from tqdm import tqdm
+
+            write_engine_report(tallies, when, self.run_dir / "coopt.log",
+                                lambda line: tqdm.write(line, file=sys.stderr))  # keeps a progress bar whole
 
     def _kept(self, fraction: float) -> Path:
         return self.run_dir / "checkpoints" / f"at_{fraction:.4g}.pt"
@@ -259,7 +283,8 @@ class Run:
                    {"iteration": iteration, "progress": done, "total": total, "unit": algo.progress_unit,
                     "wall_time": wall})
 
-    def _finish(self, ctx: RunContext, algo: Algorithm, result: RunResult, iteration: int, wall: float) -> None:
+    def _finish(self, ctx: RunContext, algo: Algorithm, result: RunResult, iteration: int,
+                wall: float) -> dict[str, Any]:
         space = ctx.space
         designs = self.run_dir / "designs"
         designs.mkdir(parents=True, exist_ok=True)
@@ -283,6 +308,7 @@ class Run:
             "score_name": result.score_name,
             "budget_used": {"unit": algo.progress_unit, "done": done, "total": total, "iterations": iteration},
             "wall_time_s": round(wall, 3),
+            **unstable_episodes(self.run_dir / "metrics.jsonl"),
             "exports": [str(p.relative_to(self.run_dir)) for p in exported],
             "versions": package_versions(),
             **to_jsonable(result.extra),
@@ -290,6 +316,7 @@ class Run:
         write_json(self.run_dir / "summary.json", summary)
         algo.write_artifacts(ctx, result)
         self.report(algo.progress_unit, algo.plotted_metrics)
+        return summary
 
     def report(self, unit: str = "iterations", preferred: Sequence[str] = ()) -> list[Path]:
         """(Re)draw the generic plots from ``metrics.jsonl`` (``preferred``: metrics drawn first)."""
@@ -312,6 +339,25 @@ class Run:
         algo.load_state_dict(state["algorithm"])
         restore_rng_state(state["rng"], ctx.np_rng, ctx.torch_gen)
         return ctx, algo
+
+
+def unstable_episodes(metrics: Path) -> dict[str, Any]:
+    """``{"unstable_episodes": {"count", "episodes", "fraction"}}``: the episodes that ended because the
+    simulation diverged (the records' ``unstable_episodes``) among all that ended (their ``episodes``;
+    None where a record lacks it); ``{}`` for an algorithm that does not count unstable episodes."""
+    count, episodes, counted, known = 0, 0.0, False, True
+    for rec in read_metrics(metrics):
+        if _is_number(rec.get("unstable_episodes")):
+            count, counted = count + int(rec["unstable_episodes"]), True
+            if _is_number(rec.get("episodes")):
+                episodes += float(rec["episodes"])
+            else:
+                known = False
+    if not counted:
+        return {}
+    total = int(episodes) if known else None
+    return {"unstable_episodes": {"count": count, "episodes": total,
+                                  "fraction": round(count / total, 6) if total else None}}
 
 
 def keep_fractions(value: Any) -> list[float]:

@@ -9,6 +9,7 @@ import pytest
 from coopt_roboschool.gym_envs import register_envs
 from coopt_roboschool.spaces import HopperSpace
 from coopt_robot.batch import RESET_SEED_STRIDE
+from gymnasium.utils.env_checker import check_env
 
 from coopt_core.errors import ConfigError
 from coopt_core.gym_vector import NO_LIMIT, DesignBatchVectorEnv
@@ -20,6 +21,13 @@ def test_every_id_declares_the_episode_length() -> None:
     for env_id in ids:
         assert gym.spec(env_id).max_episode_steps == 1000
         assert gym.spec(env_id).vector_entry_point is not None
+
+
+@pytest.mark.parametrize("env_id", register_envs())
+def test_every_id_passes_the_env_checker(env_id) -> None:
+    env = gym.make(env_id)
+    check_env(env.unwrapped, skip_render_check=True)
+    env.close()
 
 
 def _time_limits(env: gym.Env) -> int:

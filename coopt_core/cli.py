@@ -332,11 +332,27 @@ def print_result(run_dir: Path, result: RunResult) -> None:
     print(f"[coopt]   {result.score_name}: {result.best_score:.6g}")
     for key, value in (summary.get("metrics") or {}).items():
         print(f"[coopt]   {key}: {value}")
+    unstable = _unstable_line(summary.get("unstable_episodes"))
+    if unstable:
+        print(f"[coopt]   {unstable}")
     print(f"[coopt]   best design: {text}")
     plots = sorted(p.name for p in (run_dir / "plots").glob("*.png")) if (run_dir / "plots").exists() else []
     if plots:
         print(f"[coopt]   plots: {', '.join(plots)}")
     print(f"[coopt]   run directory: {run_dir}")
+
+
+def _unstable_line(unstable: Any) -> str | None:
+    """The summary's ``unstable_episodes`` in words; None where no episode was unstable."""
+    if not isinstance(unstable, dict) or not unstable.get("count"):
+        return None
+    count, episodes = int(unstable["count"]), unstable.get("episodes")
+    if not episodes:
+        return f"unstable episodes: {count:,} (the simulation diverged; see coopt.log)"
+    if count >= episodes:
+        return (f"unstable episodes: all {episodes:,}: the simulation diverged in every episode, so the scores "
+                "say nothing about the designs (see coopt.log)")
+    return f"unstable episodes: {count:,} of {episodes:,} ({count / episodes:.1%}; the simulation diverged)"
 
 
 def cmd_run(args: list[str]) -> int:

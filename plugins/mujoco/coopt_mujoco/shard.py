@@ -10,6 +10,7 @@ the whole shard is read with a few vectorised numpy calls.
 
 from __future__ import annotations
 
+import re
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
@@ -20,11 +21,20 @@ from coopt_robot.locomotion import LocomotionTask, RigidShard, RobotState
 from coopt_robot.mjcf import PhysicsOptions
 from coopt_robot.terrain import Terrain
 
+from coopt_core.loggers import report_engine_warning
 from coopt_mujoco.compile import CompiledRobot, compile_robot
 from coopt_mujoco.layout import STATE_SPEC, StateLayout
 
 _BAD_WARNINGS = [int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarning.mjWARN_BADQPOS),
                  int(mujoco.mjtWarning.mjWARN_BADQVEL)]
+_DETAILS = re.compile(r" at |\. ")
+"""Where a MuJoCo warning's details (the DOF, the time) start: "Nan, Inf or huge value in QACC at DOF 3. ..."."""
+
+
+def _on_mujoco_warning(text: str) -> None:
+    """MuJoCo's warning handler (``mju_user_warning``): instead of a line printed from C for every episode
+    that diverges, one counted line per kind and iteration, the texts in the run's ``coopt.log``."""
+    report_engine_warning("MuJoCo", _DETAILS.split(text, maxsplit=1)[0].rstrip("."), text)
 
 
 class MujocoShard(RigidShard):
@@ -46,6 +56,7 @@ class MujocoShard(RigidShard):
 
     # -- building ------------------------------------------------------------------------------
     def build(self, robots: list[RobotDescription], terrain: Terrain, task: LocomotionTask) -> None:
+        mujoco.set_mju_user_warning(_on_mujoco_warning)  # in the process that steps the robots
         opts = PhysicsOptions(timestep=task.timestep)
         self.frame_skip = task.frame_skip
         self._timestep = task.timestep

@@ -292,7 +292,7 @@ def _summary_section(summary: dict[str, Any] | None, run_dir: Path) -> str:
     used = summary.get("budget_used")
     if isinstance(used, dict):
         items += [(f"budget used ({used.get('unit', '')})", f"{fmt(used.get('done'))} of {fmt(used.get('total'))}"),
-                  ("iterations", used.get("iterations"))]
+                  ("iterations of the loop", used.get("iterations"))]
     items.append(("wall time (s)", summary.get("wall_time_s")))
     shown = {*keys, "best_score", "score_name", "budget_used", "wall_time_s", "best_design", "versions", "exports"}
     items += [(k, v) for k, v in summary.items() if k not in shown and not isinstance(v, (dict, list))]
@@ -370,7 +370,8 @@ def _top_designs_section(run_dir: Path) -> str:
     else:
         shown = table(("rank", "score", "design"), [(i + 1, t.get("score"), t.get("design"))
                                                     for i, t in enumerate(entries)])
-    return "<h2>Top designs</h2>" + details(f"{len(entries)} designs (designs/top_k.json)", shown,
+    count = f"{len(entries)} design{'s' if len(entries) != 1 else ''}"
+    return "<h2>Top designs</h2>" + details(f"{count} (designs/top_k.json)", shown,
                                             open_=len(entries) <= 10)
 
 

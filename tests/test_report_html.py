@@ -155,6 +155,13 @@ def browser(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Browser]:
                     "Debian's chromium where apt is available)")
     root = tmp_path_factory.mktemp("chromium")
     b = Browser(root / "profile")
+    try:
+        version = b.send("Browser.getVersion")["product"]
+    except (OSError, TimeoutError, EOFError) as exc:  # a browser that cannot start here says nothing of the pages
+        b.close()
+        log = (root / "chromium.log").read_text(errors="replace").strip().splitlines()[-3:]
+        pytest.skip(f"{CHROMIUM} does not start ({type(exc).__name__}: {exc}): {' | '.join(log)}")
+    assert version.startswith(("Chrome/", "HeadlessChrome/")), version
     yield b
     b.close()
 

@@ -619,6 +619,7 @@ commands:
                               changed simulator or task settings (e.g. sim.mode=full)
   report RUN_DIR              redraw a run's plots; write report.html (opens from disk)
   compare DIR...              aggregate runs or sweeps into a table, a plot and report.html
+  bench SUITE [--only ...]    run or continue a benchmark suite; write its leaderboard
 
 shell completion: eval "$(coopt run -sc install=bash)" (zsh: install=zsh, fish: coopt run -sc install=fish | source)
 

@@ -1,0 +1,184 @@
+"""``coopt bench``: a tiny suite runs and writes its leaderboard, a second invocation skips its finished
+runs, a killed run is resumed, unequal budgets are refused, malformed suites are user errors; and the
+built-in smoke suite on one space."""
+
+from __future__ import annotations
+
+import csv
+import importlib.metadata
+import json
+import shutil
+import time
+from pathlib import Path
+
+import pytest
+
+TINY = """\
+description: Two fast methods on the pendulum arm.
+budget: smoke
+seeds: [0, 1]
+overrides: [threads=1, progress=false, checkpoint_every=1]
+evaluation: {seed: 1000, episodes: 2}
+methods:
+  coopt: {algorithm: coopt, overrides: [algorithm.total_steps=1024, algorithm.steps_per_iter=512]}
+  default_design: {algorithm: fixed_design, overrides: [algorithm.total_steps=1024, algorithm.steps_per_iter=512]}
+spaces:
+  pendulum_arm: {}
+"""
+
+
+def _run_dirs(out: Path) -> set[Path]:
+    return {p.parent for p in out.rglob("coopt.log")}
+
+
+def _summaries(out: Path) -> dict[Path, tuple[float, dict]]:
+    return {p.parent: (p.stat().st_mtime, json.loads(p.read_text())) for p in out.rglob("summary.json")
+            if ".multirun" not in p.parts}
+
+
+@pytest.fixture
+def tiny(cli):
+    """The tiny suite, run once: ``(cli, suite file, output directory, first result)``; only the example
+    plugin is loaded (each process starts faster)."""
+    cli.env["COOPT_DISABLE_PLUGINS"] = ",".join(
+        ep.name for ep in importlib.metadata.entry_points(group="coopt") if ep.name != "pendulum_example")
+    (cli.cwd / "tiny.yaml").write_text(TINY)
+    out = cli.cwd / "out"
+    res = cli("bench", "tiny.yaml", "--out", str(out), timeout=400)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    return cli, cli.cwd / "tiny.yaml", out, res
+
+
+def test_a_suite_runs_resumes_and_refuses_unequal_budgets(tiny) -> None:
+    cli, suite, out, _ = tiny
+    runs = {out / "pendulum_arm" / m / f"seed{s}" for m in ("coopt", "default_design") for s in (0, 1)}
+    assert _run_dirs(out) == runs
+    for run in runs:
+        fresh = json.loads((run / "eval_seed1000_episodes2.json").read_text())
+        assert fresh["progress"]["finished"] and isinstance(fresh["best_score"], float)
+    board = list(csv.DictReader((out / "leaderboard.csv").open()))
+    assert {r["method"] for r in board} == {"coopt", "default_design"} and {r["runs"] for r in board} == {"2"}
+    for row in board:  # the mean is the mean of the seeds' scores
+        scores = [float(x) for x in row["scores"].split(";")]
+        assert float(row["mean"]) == pytest.approx(sum(scores) / 2, rel=1e-6)
+        assert row["fresh_mean"] and row["wall_time_s"] and row["budget_unit"] == "env steps"
+    ranks = list(csv.DictReader((out / "ranks.csv").open()))
+    assert sorted(r["pendulum_arm"] for r in ranks) == ["1", "2"]
+    md = (out / "leaderboard.md").read_text()
+    assert "## pendulum_arm" in md and "Unequal budgets" not in md and "(s1)" in md
+    curves = out / "curves_pendulum_arm.png"
+    assert curves.stat().st_size > 5000 and (out / "pendulum_arm" / "compare.md").exists()
+
+    # A second invocation starts nothing: no new run directory, no summary written again.
+    before = _summaries(out)
+    start = time.perf_counter()
+    again = cli("bench", str(suite), "--out", str(out))
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert "new run" not in again.stdout and "resuming" not in again.stdout and "4 of 4 run(s)" in again.stdout
+    assert _run_dirs(out) == runs and _summaries(out) == before
+    print(f"second invocation: {time.perf_counter() - start:.1f} s")
+
+    # A killed run (its summary.json gone after the last checkpoint) is resumed, to the same result.
+    killed = out / "pendulum_arm" / "coopt" / "seed1"
+    (killed / "summary.json").unlink()
+    (killed / "eval_seed1000_episodes2.json").unlink()
+    res = cli("bench", str(suite), "--out", str(out))
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert "resuming pendulum_arm/coopt/seed1" in res.stdout and "new run" not in res.stdout
+    assert "coopt resume" in (killed / "coopt.log").read_text()
+    after = _summaries(out)
+    assert after[killed][1]["best_score"] == before[killed][1]["best_score"]
+    assert all(after[r][0] == before[r][0] for r in runs - {killed})
+    assert (killed / "eval_seed1000_episodes2.json").exists()
+
+    # Unequal budgets are refused (exit 2), with the leaderboard written and flagged.
+    summary = out / "pendulum_arm" / "default_design" / "seed0" / "summary.json"
+    data = json.loads(summary.read_text())
+    data["budget_used"]["done"] *= 2
+    summary.write_text(json.dumps(data))
+    res = cli("bench", str(suite), "--out", str(out))
+    assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr[-3000:]
+    assert "did not use the same budget" in res.stderr and "default_design seed 0" in res.stderr
+    assert "Unequal budgets" in (out / "leaderboard.md").read_text()
+
+
+def test_only_and_dry_run_list_the_runs_and_their_state(tiny) -> None:
+    cli, suite, out, _ = tiny
+    shutil.rmtree(out / "pendulum_arm" / "default_design" / "seed1")
+    res = cli("bench", str(suite), "--out", str(out), "--dry-run", "--only", "method=default*")
+    assert res.returncode == 0, res.stderr[-3000:]
+    lines = [x for x in res.stdout.splitlines() if x.startswith("[")]
+    assert len(lines) == 2 and lines[0].startswith("[finished] coopt run") and lines[1].startswith("[new]"), lines
+    assert "+algorithm=fixed_design" in lines[1] and "seed=1" in lines[1]
+    assert not (out / "pendulum_arm" / "default_design" / "seed1").exists()
+    res = cli("bench", str(suite), "--out", str(out), "--dry-run", "--only", "method=nothing")
+    assert res.returncode == 2 and "keeps none of the suite's runs" in res.stderr
+
+
+BAD_SUITES = {
+    "yaml": ("methods:\n  coopt: {algorithm: coopt\nspaces: {}\n", ["line 3"]),
+    "key": ("budget: smoke\nmethod: {}\nspaces: {}\n", ["unknown key 'method'", "Did you mean 'methods'?"]),
+    "algorithm": ("methods:\n  a: {algorithm: copt}\nspaces:\n  hopper: {}\n",
+                  ["methods.a.algorithm", "Unknown algorithm 'copt'", "Did you mean 'coopt'?"]),
+    "method key": ("methods:\n  a: {algorithm: coopt, overides: []}\nspaces:\n  hopper: {}\n",
+                   ["methods.a", "Did you mean 'overrides'?"]),
+    "method name": ("methods:\n  coopt: {algorithm: coopt}\nspaces:\n  hopper: {methods: [copt]}\n",
+                    ["spaces.hopper.methods", "unknown method 'copt'", "Did you mean 'coopt'?"]),
+    "budget": ("budget: smok\nmethods:\n  a: {algorithm: coopt}\nspaces:\n  hopper: {}\n",
+               ["Unknown budget", "Did you mean 'smoke'?"]),
+    "seed key": ("methods:\n  a: {algorithm: coopt, overrides: [seed=3]}\nspaces:\n  hopper: {}\n",
+                 ["'seed=3' sets 'seed'"]),
+    "seeds": ("seeds: [0, -1]\nmethods:\n  a: {algorithm: coopt}\nspaces:\n  hopper: {}\n", ["seeds", "-1"]),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_SUITES))
+def test_a_malformed_suite_is_a_user_error(case, tmp_path, capsys) -> None:
+    from coopt_core.cli import main
+
+    text, expected = BAD_SUITES[case]
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    assert main(["bench", str(path), "--dry-run", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert str(path) in err and "Traceback" not in err, err
+    for fragment in expected:
+        assert fragment in err, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_an_unknown_suite_name_is_a_user_error(capsys) -> None:
+    from coopt_core.cli import main
+
+    assert main(["bench", "smok"]) == 2
+    assert "Did you mean 'smoke'?" in capsys.readouterr().err
+
+
+def test_the_built_in_suites_are_valid_and_not_config_groups() -> None:
+    from coopt_core.bench.runs import plan_runs
+    from coopt_core.bench.suite import builtin_suites, load_suite
+    from coopt_core.registry import get_registry
+
+    registry = get_registry()
+    suites = builtin_suites()
+    assert {"smoke", "thesis-cpu", "hopper", "hopper-1m", "nlimb-flat", "crawler"} <= set(suites)
+    for name in sorted(set(suites) - {"smoke"}):
+        suite = load_suite(name, registry)
+        runs = plan_runs(suite, Path("out"))
+        assert runs and all(r.run_dir.name == f"seed{r.seed}" for r in runs)
+    thesis = load_suite("thesis-cpu", registry)
+    assert {"walker", "ant", "walker_incline", "hexapod_gaps", "hexapod_walls", "beacons_map1", "crawler"} == set(
+        thesis.spaces)
+    assert thesis.seeds_of("coopt") == (0, 1, 2) and thesis.seeds_of("cmaes") == (0,)
+
+
+@pytest.mark.skipif(shutil.which("nproc") is None, reason="needs coreutils")
+def test_the_smoke_suite_runs_on_the_hopper(cli) -> None:
+    """The CI part of the smoke suite: every applicable algorithm on the Hopper at budget=smoke
+    (the whole suite: docs/bench.md)."""
+    start = time.perf_counter()
+    res = cli("bench", "smoke", "--only", "space=hopper", "--out", "smoke", timeout=900)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    board = list(csv.DictReader((cli.cwd / "smoke" / "leaderboard.csv").open()))
+    assert {r["method"] for r in board} >= {"coopt", "fixed_design", "random_search", "cmaes", "bayesopt"}
+    print(f"smoke suite, hopper: {time.perf_counter() - start:.1f} s")

@@ -36,10 +36,11 @@ class DesignBatchVectorEnv(VectorEnv):
 
     Sub-env ``i`` is design ``i`` of the batch. Observations are padded to the batch's largest
     design (:attr:`obs_mask` says which entries are real), actions likewise (:attr:`act_mask`;
-    padding is ignored). Episodes reset in the same step (``AutoresetMode.SAME_STEP``): where an
-    episode ends, ``infos["final_obs"][i]`` is its last observation and ``infos["episode"]`` its
-    return ``r``, length ``l`` and whether the simulation diverged (``unstable``), with the masks
-    ``infos["_final_obs"]`` and ``infos["_episode"]`` as in gymnasium.
+    padding is ignored; observations are unbounded, as designs differ). Episodes reset in the same
+    step (``AutoresetMode.SAME_STEP``): where an episode ends, ``infos["final_obs"][i]`` is its last
+    observation and ``infos["final_info"]`` holds its ``episode_return``, ``episode_length`` and
+    whether the simulation diverged (``unstable``), with ``_key`` masks as in gymnasium (so
+    gymnasium's vector ``RecordEpisodeStatistics`` can add its ``episode`` key).
 
     Seeds: ``reset(seed=s)`` resets design ``i`` from a seed derived from ``s`` and ``i`` by the
     simulator (as in a coopt run); the first ``reset()`` without a seed uses the batch's seed, later
@@ -139,10 +140,13 @@ class DesignBatchVectorEnv(VectorEnv):
                 final[i] = st.final_obs[i]
             infos["final_obs"], infos["_final_obs"] = final, done.copy()
             ret, length = np.zeros(self.num_envs), np.zeros(self.num_envs, dtype=np.int64)
-            unstable, has = np.zeros(self.num_envs, dtype=bool), np.zeros(self.num_envs, dtype=bool)
+            unstable = np.zeros(self.num_envs, dtype=bool)
             for e in st.episodes:
-                ret[e.index], length[e.index], unstable[e.index], has[e.index] = e.ret, e.length, e.unstable, True
-            infos["episode"], infos["_episode"] = {"r": ret, "l": length, "unstable": unstable}, has
+                ret[e.index], length[e.index], unstable[e.index] = e.ret, e.length, e.unstable
+            infos["final_info"] = {"episode_return": ret, "episode_length": length, "unstable": unstable,
+                                   "_episode_return": done.copy(), "_episode_length": done.copy(),
+                                   "_unstable": done.copy()}
+            infos["_final_info"] = done.copy()
         return (st.obs, st.reward.astype(np.float64), st.terminated.copy(), st.truncated.copy(), infos)
 
     def render(self) -> tuple[np.ndarray, ...] | None:

@@ -58,12 +58,14 @@ def test_one_time_limit_ends_episodes_at_max_episode_steps() -> None:
     assert _steps_until_done(short, 20) == (7, False, True)  # the resting Ant stays alive
     unlimited = gym.make("coopt/Ant-mujoco-v0", max_episode_steps=-1)
     assert _time_limits(unlimited) == 0 and unlimited.unwrapped.task.max_steps == NO_LIMIT
-    envs = gym.make_vec("coopt/Ant-mujoco-v0", vectorization_mode="vector_entry_point", max_episode_steps=7, workers=1)
+    envs = gym.wrappers.vector.RecordEpisodeStatistics(
+        gym.make_vec("coopt/Ant-mujoco-v0", vectorization_mode="vector_entry_point", max_episode_steps=7, workers=1))
     envs.reset(seed=0)
     for t in range(1, 8):
         _, _, terminated, truncated, info = envs.step(np.zeros((1, 8), dtype=np.float32))
         assert not terminated[0] and truncated[0] == (t == 7)
-    assert info["episode"]["l"][0] == 7
+    assert info["final_info"]["episode_length"][0] == info["episode"]["l"][0] == 7
+    assert info["final_info"]["episode_return"][0] == pytest.approx(info["episode"]["r"][0])
     with pytest.raises(ConfigError, match="max_episode_steps"):
         gym.make("coopt/Ant-mujoco-v0", max_steps=500)
 
@@ -103,7 +105,7 @@ def test_vector_env_steps_the_batch_as_single_envs_step() -> None:
             assert reward == pytest.approx(b_reward[i], abs=1e-5)
             if terminated:  # the batch has reset this design; its last observation is in the infos
                 np.testing.assert_allclose(obs, info["final_obs"][i], atol=1e-6)
-                assert info["_episode"][i] and info["episode"]["l"][i] == t
+                assert info["_final_info"][i] and info["final_info"]["episode_length"][i] == t
                 ended += 1
                 break
             np.testing.assert_allclose(obs, b_obs[i], atol=1e-6)

@@ -176,12 +176,6 @@ def _relative(path: Path, root: Path) -> str:
 
 
 # -- what a run directory holds ----------------------------------------------------------------
-def _summary(run_dir: Path) -> dict[str, Any] | None:
-    from coopt_core.runner import read_summary
-
-    return read_summary(run_dir)
-
-
 def _log_lines(run_dir: Path) -> list[str]:
     try:
         return (run_dir / "coopt.log").read_text(errors="replace").splitlines()
@@ -420,10 +414,12 @@ def write_run_report(run_dir: str | Path) -> Path:
         CooptError: ``run_dir`` is not a run directory, its ``summary.json`` is damaged, or the page
             cannot be written.
     """
+    from coopt_core.runner import read_summary
+
     run_dir = Path(run_dir)
     if not (run_dir / "config.yaml").is_file():
         raise CooptError(f"'{run_dir}' is not a coopt run directory: it has no config.yaml.")
-    summary = _summary(run_dir)
+    summary = read_summary(run_dir)
     state, sentence = verdict(run_dir, summary)
     names = [summary.get(k) for k in ("space", "sim", "algorithm")] if summary else []
     title = "coopt run" + (f": {' / '.join(str(n) for n in names if n)}" if any(names) else f": {run_dir.name}")

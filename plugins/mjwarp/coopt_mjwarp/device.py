@@ -36,6 +36,20 @@ def init_warp() -> None:
     _READY["init"] = True
 
 
+def check_device(name: str) -> str:
+    """``name`` if it is a valid ``sim.device`` (``"auto"`` resolved), without starting Warp for ``cpu``.
+
+    Raises:
+        ConfigError: For an unknown name, or CUDA on a machine without a CUDA device.
+    """
+    if name == "auto":
+        init_warp()
+        return "cuda" if wp.is_cuda_available() else "cpu"
+    if name.split(":")[0] != "cpu":
+        warp_device(name)
+    return name
+
+
 def warp_device(name: str) -> Any:
     """The Warp device of ``sim.device`` (``"cpu"`` or ``"cuda"``, or ``"cuda:1"``).
 
@@ -43,11 +57,11 @@ def warp_device(name: str) -> Any:
         ConfigError: For another name, or ``cuda`` on a machine without a CUDA device.
     """
     base = str(name).split(":")[0]
-    if base not in DEVICES:
+    if base not in DEVICES or (":" in str(name) and not str(name).split(":")[1].isdigit()):
         from coopt_core.errors import did_you_mean
 
         raise ConfigError(f"mjwarp: unknown device '{name}' (sim.device).{did_you_mean(str(name), DEVICES)} "
-                          "Valid devices: 'cpu', 'cuda' (or 'cuda:N').")
+                          "Valid devices: 'cpu', 'cuda' (or 'cuda:N'), 'auto'.")
     init_warp()
     if base == "cuda" and not wp.is_cuda_available():
         raise ConfigError(f"mjwarp: sim.device={name} but Warp finds no CUDA device on this machine; use "

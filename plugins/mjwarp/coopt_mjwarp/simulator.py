@@ -27,7 +27,8 @@ class MjwarpSimulator(RigidSimulator):
     CPU task code over the same engine. Frames come from MuJoCo's renderer.
 
     Args:
-        device: ``"cpu"`` (Warp's CPU device) or ``"cuda"`` / ``"cuda:N"`` (CUDA graphs per group).
+        device: ``"cpu"`` (Warp's CPU device), ``"cuda"`` / ``"cuda:N"`` (CUDA graphs per group) or
+            ``"auto"`` (CUDA where Warp finds it); None: the run's ``device`` (CPU outside a run).
         width: Frame width.
         height: Frame height.
         workers: Unused (one shard holds the whole batch); kept for the ``sim`` group's common keys.
@@ -37,17 +38,12 @@ class MjwarpSimulator(RigidSimulator):
     name = "mjwarp"
     executors: ClassVar[tuple[str, ...]] = ("inline",)
 
-    def __init__(self, device: str = "cpu", width: int = 320, height: int = 240, workers: int | None = None,
+    def __init__(self, device: str | None = None, width: int = 320, height: int = 240, workers: int | None = None,
                  executor: str = "inline") -> None:
         super().__init__(workers=workers, executor=executor, width=width, height=height)
-        from coopt_mjwarp.device import DEVICES
+        from coopt_mjwarp.device import check_device
 
-        base = str(device).split(":")[0]
-        if base not in DEVICES:
-            from coopt_mjwarp.device import warp_device
-
-            warp_device(device)  # raises the ConfigError naming the valid devices
-        self.device = str(device)
+        self.device = check_device("cpu" if device is None else str(device))
 
     def shard_factory(self) -> Callable[[], RigidShard]:
         return functools.partial(MjwarpShard, device=self.device)

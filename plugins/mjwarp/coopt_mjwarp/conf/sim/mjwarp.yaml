@@ -1,6 +1,6 @@
 name: mjwarp
-# Warp device: cpu | cuda | cuda:N (CUDA: one graph launch per topology group and control step)
-device: cpu
+# Warp device: cpu | cuda | cuda:N | auto; null: the run's device (CUDA: one graph launch per group and control step)
+device: null
 width: 320
 height: 240
 # one shard in this process holds the whole batch (kept for the sim group's common keys)

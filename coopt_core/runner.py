@@ -10,6 +10,8 @@ Run directory layout::
     designs/           best.json, top_k.json, plus simulator-native exports
     plots/             pictures
     coopt.log          what the terminal showed during the run and its resumptions, and the warnings
+    tb/                TensorBoard event files (the default run logger, ``loggers=[tensorboard]``)
+    mlflow_run.json    the MLflow run of ``loggers=[mlflow]``, continued by a resume
     eval*.json         ``coopt eval`` results, each with the progress of the checkpoint it evaluated
 
 A directory that already holds a run (:func:`holds_run`) is never started over unless the config

@@ -203,3 +203,7 @@ def test_mlflow_is_imported_only_when_a_run_names_it():
     code = ("import sys; from coopt_core.registry import Registry; import coopt_core.runner; "
             "Registry(load_entry_points=False).create('logger', 'mlflow'); assert 'mlflow' not in sys.modules")
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).returncode == 0
+
+
+def test_tensorboard_is_on_by_default(reg):
+    assert list(compose_run_config(SMOKE, reg).loggers) == ["tensorboard"]

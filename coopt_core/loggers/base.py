@@ -25,8 +25,6 @@ DEFAULT_LOGGERS = ("tensorboard",)
 """The loggers of a run whose config has no ``loggers`` key (one written by an older coopt)."""
 HISTOGRAMS = ("sampled_returns",)
 """Record entries logged as histograms: the returns of the designs sampled in the iteration."""
-STEP_KEYS = frozenset({"iteration", "progress"})
-"""Record entries that say where the record is, not what was measured."""
 
 
 class RunLogger:

@@ -7,6 +7,7 @@ imported only when a run names this logger. The MLflow run's id is kept in the r
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import time
@@ -42,6 +43,9 @@ class MlflowLogger(RunLogger):
     def __init__(self, tracking_uri: str | None = None, experiment: str = "coopt") -> None:
         if not experiment:
             raise ConfigError("The mlflow logger's experiment must be a name, e.g. experiment=coopt.")
+        if importlib.util.find_spec("mlflow") is None:  # refused before the run writes anything
+            raise ConfigError("The run logger 'mlflow' needs MLflow's client: pip install mlflow-skinny "
+                              "(or leave mlflow out of loggers=[...]).")
         self.tracking_uri = tracking_uri
         self.experiment = experiment
         self._client: Any = None
@@ -49,11 +53,8 @@ class MlflowLogger(RunLogger):
         self._logged_up_to = -1
 
     def _start(self, run_dir: Path, config: dict[str, Any], resume_step: int | None) -> None:
-        try:
-            from mlflow.tracking import MlflowClient
-        except ImportError:
-            raise ConfigError("The run logger 'mlflow' needs MLflow's client: pip install mlflow-skinny "
-                              "(or leave mlflow out of loggers=[...]).") from None
+        from mlflow.tracking import MlflowClient
+
         if self.tracking_uri is not None and self.tracking_uri.startswith("file:"):
             # a local folder was asked for by name: MLflow 3 keeps its file store only on request
             os.environ.setdefault(ALLOW_FILE_STORE, "true")

@@ -8,9 +8,11 @@ warning and the run goes on: nothing is lost, since every record is in ``metrics
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import math
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -163,18 +165,18 @@ class RunLoggers:
     def start(self, run_dir: Path, config: Mapping[str, Any], resume_step: int | None) -> None:
         """Start every logger (see :meth:`RunLogger.start`); a :class:`CooptError` stops the run."""
         for logger in self.loggers:
-            if self._guard(logger, "start", lambda lg=logger: lg.start(run_dir, config, resume_step)):
+            if self._guard(logger, "start", functools.partial(logger.start, run_dir, config, resume_step)):
                 self._started.append(logger)
 
     def log_iteration(self, record: Mapping[str, Any]) -> None:
         """Hand one record to every started logger."""
         for logger in list(self._started):
-            self._guard(logger, "log an iteration", lambda lg=logger: lg.log_iteration(record))
+            self._guard(logger, "log an iteration", functools.partial(logger.log_iteration, record))
 
     def log_summary(self, summary: Mapping[str, Any], step: int) -> None:
         """Hand the summary to every started logger."""
         for logger in list(self._started):
-            self._guard(logger, "log the summary", lambda lg=logger: lg.log_summary(summary, step))
+            self._guard(logger, "log the summary", functools.partial(logger.log_summary, summary, step))
 
     def close(self, finished: bool) -> None:
         """Close every started logger (once)."""
@@ -185,7 +187,8 @@ class RunLoggers:
             except Exception as exc:  # noqa: BLE001 - a tracker's failure never ends the run
                 _warn(logger, "close", exc)
 
-    def _guard(self, logger: RunLogger, action: str, call: Any) -> bool:
+    def _guard(self, logger: RunLogger, action: str, call: Callable[[], None]) -> bool:
+        """Call ``call``; on failure warn, close the logger and switch it off (False)."""
         try:
             call()
             return True
@@ -195,10 +198,8 @@ class RunLoggers:
             _warn(logger, action, exc)
             if logger in self._started:
                 self._started.remove(logger)
-                try:
-                    logger.close(False)
-                except Exception:  # noqa: BLE001, S110 - already reported
-                    pass
+            with contextlib.suppress(Exception):  # what it opened before failing; the failure is reported
+                logger.close(False)
             return False
 
 

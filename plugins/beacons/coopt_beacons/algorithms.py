@@ -18,6 +18,7 @@ from coopt_beacons.propagation import LocalizationTask, RFSignalModel
 from coopt_beacons.relaxation import SoftmaxRelaxation
 from coopt_beacons.space import BeaconGridSpace
 from coopt_core.algorithm import Algorithm, RunResult
+from coopt_core.device import resolve_device
 from coopt_core.errors import ConfigError, IncompatibleComponentsError
 from coopt_core.run_context import RunContext
 
@@ -71,6 +72,10 @@ class EndToEnd(Algorithm):
         knn_database: Size of the kNN (signal, location) database.
         knn_ks: The k tried; the best is reported.
         knn_features: ``"log"`` or ``"raw"`` signal features for kNN.
+        device: Where the signal model, the network and the allocation weights live and train
+            (``auto``, ``cpu``, ``cuda``, ``cuda:N``); None: the run's ``device``. Receiver locations,
+            phases and noise are drawn from the run's CPU generator and moved, so a seed gives the same
+            batches on every device.
     """
 
     plotted_metrics: ClassVar[tuple[str, ...]] = ("loss", "rmse", "entropy", "expected_beacons", "dist_loss")
@@ -95,6 +100,7 @@ class EndToEnd(Algorithm):
         knn_database: int = 20000,
         knn_ks: Sequence[int] = (1, 5, 10, 20),
         knn_features: str = "log",
+        device: str | None = None,
     ) -> None:
         for label, value in (("iterations", iterations), ("batch_size", batch_size), ("chunk", chunk),
                              ("knn_database", knn_database)):
@@ -119,6 +125,8 @@ class EndToEnd(Algorithm):
         self.design_grad_clip = float(design_grad_clip)
         self.allocation_spec = allocation
         self.knn, self.knn_database, self.knn_ks, self.knn_features = bool(knn), knn_database, ks, knn_features
+        self.device_setting = device
+        self.device = resolve_device(device)
         self.done = 0
         self.dist: SoftmaxRelaxation | None = None
         self.fixed: np.ndarray | None = None
@@ -135,8 +143,10 @@ class EndToEnd(Algorithm):
                 f"Algorithm '{self.name}' needs the 'rf_propagation' simulator; '{ctx.simulator.name}' built "
                 f"a {type(model).__name__}."
             )
-        self.model = model
-        self.net = ctx.make("controller", in_dim=space.channels)
+        if self.device_setting is None:  # the runner builds algorithms before the context: read the run's here
+            self.device = ctx.device
+        self.model = model.to(self.device)
+        self.net = ctx.make("controller", in_dim=space.channels).to(self.device)
         if not isinstance(self.net, InferenceNet):
             raise IncompatibleComponentsError(f"Algorithm '{self.name}' needs the 'inference_net' controller.")
         width, height = space.plan.extent
@@ -150,6 +160,7 @@ class EndToEnd(Algorithm):
                     f"got '{getattr(dist, 'name', type(dist).__name__)}'. Use algorithm 'fixed_allocation' for a "
                     f"fixed allocation."
                 )
+            dist.to(self.device)
             dist.reset_parameters(ctx.torch_gen)
             self.dist = dist
             groups.append({"params": [dist.w], "lr": self.design_lr})
@@ -323,6 +334,7 @@ class FixedAllocation(EndToEnd):
         knn_database: kNN database size.
         knn_ks: The k tried.
         knn_features: ``"log"`` or ``"raw"``.
+        device: Where the model and the network train; None: the run's ``device``.
     """
 
     def __init__(
@@ -341,6 +353,7 @@ class FixedAllocation(EndToEnd):
         knn_database: int = 20000,
         knn_ks: Sequence[int] = (1, 5, 10, 20),
         knn_features: str = "log",
+        device: str | None = None,
     ) -> None:
         if allocation is None:
             raise ConfigError(
@@ -349,7 +362,7 @@ class FixedAllocation(EndToEnd):
         super().__init__(iterations=iterations, batch_size=batch_size, chunk=chunk, lr=lr, momentum=momentum,
                          lr_final=lr_final, lr_drop_at=lr_drop_at, schedule_length=schedule_length,
                          optimizer=optimizer, allocation=allocation, knn=knn, knn_database=knn_database,
-                         knn_ks=knn_ks, knn_features=knn_features)
+                         knn_ks=knn_ks, knn_features=knn_features, device=device)
 
 
 class KNNBaseline(Algorithm):

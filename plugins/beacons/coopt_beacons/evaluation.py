@@ -11,6 +11,7 @@ import torch
 
 from coopt_beacons.metrics import localization_metrics, per_location_rmse
 from coopt_beacons.propagation import LocalizationTask, RFSignalModel
+from coopt_core.device import to_numpy
 
 PAPER_TEST_SPACING = 4.0
 KNN_FEATURES = ("raw", "log")
@@ -60,11 +61,11 @@ def _errors_by_chunks(
 ) -> np.ndarray:
     errors = np.empty((len(points), samples))
     for start in range(0, len(points), chunk):
-        loc = torch.as_tensor(points[start:start + chunk], dtype=torch.float32)
+        loc = torch.as_tensor(points[start:start + chunk], dtype=torch.float32, device=model.extent.device)
         sig = model.signals_hard(allocation, loc, generator, samples=samples)  # (S, b, C)
         pred = predict(sig.reshape(-1, sig.shape[-1])).reshape(samples, len(loc), 2)
         err = (pred - loc[None]).norm(dim=-1)  # (S, b)
-        errors[start:start + len(loc)] = err.t().double().numpy()
+        errors[start:start + len(loc)] = to_numpy(err.t().double())
     return errors
 
 
@@ -141,12 +142,12 @@ def evaluate_knn(
     samples = task.samples_per_location
     errors = {int(k): np.empty((len(points), samples)) for k in ks}
     for start in range(0, len(points), chunk):
-        loc = torch.as_tensor(points[start:start + chunk], dtype=torch.float32)
+        loc = torch.as_tensor(points[start:start + chunk], dtype=torch.float32, device=model.extent.device)
         sig = model.signals_hard(allocation, loc, generator, samples=samples)
         preds = knn.predict_all(sig.reshape(-1, sig.shape[-1]), ks)
         for k, pred in preds.items():
             err = (pred.reshape(samples, len(loc), 2) - loc[None]).norm(dim=-1)
-            errors[k][start:start + len(loc)] = err.t().double().numpy()
+            errors[k][start:start + len(loc)] = to_numpy(err.t().double())
     per_k = {k: localization_metrics(e, task.worst_case_block, task.failure_thresholds) for k, e in errors.items()}
     best = min(per_k, key=lambda k: per_k[k]["rmse"])
     metrics = {**per_k[best], "k": best, "beacons": int(np.count_nonzero(allocation))}

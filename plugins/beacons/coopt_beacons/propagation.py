@@ -23,6 +23,7 @@ import torch
 from coopt_beacons.floorplan import FloorPlan
 from coopt_beacons.geometry import count_crossings
 from coopt_core.design_space import DesignSpace
+from coopt_core.device import generator_device
 from coopt_core.errors import ConfigError, IncompatibleComponentsError
 from coopt_core.simulator import DifferentiableSimulator
 from coopt_core.task import Task
@@ -43,6 +44,10 @@ class RFSignalModel(torch.nn.Module):
         prune_below: In relaxed mode, locations whose largest channel probability is below this
             are left out of the sums (their contribution is below the noise by many orders of
             magnitude); 0 keeps every location (exact).
+
+    The model computes on the device of its buffers (``model.to(device)``); phases, noise and
+    locations are drawn on the generator's device (the run's CPU generator) and moved there, so a
+    seed gives the same measurements on every device.
     """
 
     def __init__(
@@ -75,8 +80,8 @@ class RFSignalModel(torch.nn.Module):
 
     def sample_locations(self, n: int, generator: torch.Generator | None = None) -> torch.Tensor:
         """``n`` receiver locations drawn uniformly over the map, ``(n, 2)``."""
-        u = torch.rand(n, 2, generator=generator, dtype=self.extent.dtype)
-        return u * self.extent
+        u = torch.rand(n, 2, generator=generator, dtype=self.extent.dtype, device=generator_device(generator))
+        return u.to(self.extent.device) * self.extent
 
     @torch.no_grad()
     def amplitudes(self, locations: torch.Tensor, beacon_index: torch.Tensor | None = None) -> torch.Tensor:
@@ -100,11 +105,13 @@ class RFSignalModel(torch.nn.Module):
         n_b = amplitudes.shape[1]
         dtype = weights.dtype
         amp_t = amplitudes.t().to(dtype)
-        phase = torch.rand(amp_t.shape, generator=generator, dtype=dtype) * (2.0 * math.pi)
+        on = generator_device(generator)
+        phase = torch.rand(amp_t.shape, generator=generator, dtype=dtype, device=on).to(amp_t.device) * (2.0 * math.pi)
         real = (amp_t * torch.cos(phase)) @ weights
         imag = (amp_t * torch.sin(phase)) @ weights
         if self.noise_std > 0:
-            noise = torch.randn(2, n_b, weights.shape[1], generator=generator, dtype=dtype) * self.noise_std
+            noise = torch.randn(2, n_b, weights.shape[1], generator=generator, dtype=dtype, device=on)
+            noise = noise.to(amp_t.device) * self.noise_std
             real = real + noise[0]
             imag = imag + noise[1]
         return torch.clamp(real * real + imag * imag, max=self.tau)
@@ -145,12 +152,13 @@ class RFSignalModel(torch.nn.Module):
         Returns:
             ``(samples, B, C)`` measurements.
         """
-        alloc = torch.as_tensor(np.asarray(allocation), dtype=torch.int64)
+        dev = self.beacon_xy.device
+        alloc = torch.as_tensor(np.asarray(allocation), dtype=torch.int64, device=dev)
         index = torch.nonzero(alloc).reshape(-1)
         dtype = self.beacon_xy.dtype
         if index.numel() == 0:
-            amps = torch.zeros(0, locations.shape[0], dtype=dtype)
-            weights = torch.zeros(0, self.channels, dtype=dtype)
+            amps = torch.zeros(0, locations.shape[0], dtype=dtype, device=dev)
+            weights = torch.zeros(0, self.channels, dtype=dtype, device=dev)
         else:
             amps = self.amplitudes(locations, index)
             weights = torch.nn.functional.one_hot(alloc[index] - 1, self.channels).to(dtype)

@@ -19,6 +19,7 @@ import numpy as np
 import torch
 
 from coopt_core.design_space import Design, DesignSpace
+from coopt_core.device import generator_device, resolve_device, to_numpy
 from coopt_core.distribution import DesignDistribution
 from coopt_core.errors import ConfigError
 
@@ -39,6 +40,9 @@ class SoftmaxRelaxation(DesignDistribution):
         lam_every: Schedule time between annealing steps (paper: 100k).
         init_std: Standard deviation of the initial weights ``w`` (around 0).
         lr: Learning rate of the generic score-function update (unused by ``end_to_end``).
+        device: Where the weights live (``auto``, ``cpu``, ``cuda``, ``cuda:N``); None: the run's
+            ``device`` (the CPU outside a run). ``end_to_end`` keeps them on its own device. Initial
+            weights and samples are drawn on the generator's device and moved.
     """
 
     accepts: ClassVar[tuple[str, ...]] = ("beacon_allocation",)
@@ -55,6 +59,7 @@ class SoftmaxRelaxation(DesignDistribution):
         lam_every: float = 100_000,
         init_std: float = 0.01,
         lr: float = 0.01,
+        device: str | None = None,
     ) -> None:
         super().__init__(space, lr=lr, baseline_decay=0.9)
         if lam_schedule not in LAMBDA_SCHEDULES:
@@ -83,11 +88,13 @@ class SoftmaxRelaxation(DesignDistribution):
         self.init_std = float(init_std)
         self.w = torch.nn.Parameter(torch.zeros(self.num_locations, self.channels + 1))
         self.register_buffer("t", torch.zeros((), dtype=torch.float64))
+        self.to(resolve_device(device))
 
     def reset_parameters(self, generator: torch.Generator | None = None) -> None:
         """Draw the initial weights ``w ~ N(0, init_std^2)``."""
         with torch.no_grad():
-            self.w.copy_(torch.randn(self.w.shape, generator=generator) * self.init_std)
+            draw = torch.randn(self.w.shape, generator=generator, device=generator_device(generator))
+            self.w.copy_(draw * self.init_std)
 
     # -- schedules --------------------------------------------------------------------------
     def set_time(self, t: float) -> None:
@@ -134,17 +141,18 @@ class SoftmaxRelaxation(DesignDistribution):
 
     def _sample(self, n: int, generator: torch.Generator | None) -> tuple[list[Design], torch.Tensor]:
         probs = torch.softmax(self._logits(), dim=1)
-        idx = torch.multinomial(probs, n, replacement=True, generator=generator).t()  # (n, L)
-        designs = [row.numpy().astype(np.int64) for row in idx]
+        on = generator_device(generator)
+        idx = torch.multinomial(probs.to(on), n, replacement=True, generator=generator).t()  # (n, L)
+        designs = [to_numpy(row).astype(np.int64) for row in idx]
         return designs, self._log_prob(designs)
 
     def _log_prob(self, designs: list[Design]) -> torch.Tensor:
         logp = torch.log_softmax(self._logits(), dim=1)
-        idx = torch.as_tensor(np.stack(designs), dtype=torch.int64)
+        idx = torch.as_tensor(np.stack(designs), dtype=torch.int64, device=self.w.device)
         return logp.gather(1, idx.t()).sum(0)
 
     def _mode(self) -> Design:
-        return self.w.argmax(1).numpy().astype(np.int64)
+        return to_numpy(self.w.argmax(1)).astype(np.int64)
 
     def _entropy(self) -> torch.Tensor:
         logp = torch.log_softmax(self._logits(), dim=1)

@@ -5,9 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from rl_toys import SMALL_PPO, make_ctx
+from coopt_rl.gym_env import GymBatchEnv
+from coopt_rl.policy import GaussianMLPPolicy
+from coopt_rl.ppo import PPO, PPOConfig
+from rl_toys import SMALL_PPO, PointMass, make_ctx
 
 from coopt_core.algorithms import CoOptimization
+from coopt_core.batch import BatchStep, DesignBatchEnv
 
 # Recorded on CPU at the commit before the device setting existed (d61c5d0), with fingerprint() below.
 PINNED: dict[str, list[float]] = {
@@ -92,3 +96,36 @@ def test_cuda_gives_the_cpu_numbers_within_float_tolerance(tmp_path):
     assert cuda.keys() == cpu.keys()
     for key in cpu:
         np.testing.assert_allclose(cuda[key], cpu[key], rtol=2e-3, atol=2e-3, err_msg=key)
+
+
+class _TensorBatch(DesignBatchEnv):
+    """A batch whose observations, rewards and episode ends come back as torch tensors (as a batch that
+    simulates on the device returns them), wrapping a numpy batch."""
+
+    def __init__(self, inner: DesignBatchEnv) -> None:
+        self.inner = inner
+        self.designs, self.features = inner.designs, inner.features
+        self.obs_mask, self.act_mask = inner.obs_mask, inner.act_mask
+
+    def _reset(self, seed):
+        return torch.as_tensor(self.inner.reset(seed))
+
+    def _step(self, actions):
+        st = self.inner.step(actions)
+        return BatchStep(*(torch.as_tensor(x) for x in (st.obs, st.reward, st.terminated, st.truncated,
+                                                        st.final_obs)), st.episodes)
+
+
+def test_the_rollout_takes_tensors_from_the_batch_as_it_takes_numpy():
+    def rollout(wrap: bool):
+        env = GymBatchEnv(lambda: PointMass(horizon=7), n_envs=3, seed=0)
+        learner = PPO(GaussianMLPPolicy(2, 1, 0, hidden=(8,), generator=torch.Generator().manual_seed(1)),
+                      PPOConfig(n_steps=16), torch.Generator().manual_seed(0))
+        learner.attach(_TensorBatch(env) if wrap else env, seed=0)
+        ro, episodes = learner.collect(16)
+        return ro, [(e.index, e.ret) for e in episodes], learner.update(ro)
+
+    (ro_np, eps_np, m_np), (ro_t, eps_t, m_t) = rollout(False), rollout(True)
+    assert eps_t == eps_np and m_t == m_np
+    for key, value in vars(ro_np).items():
+        assert torch.equal(getattr(ro_t, key), value), key

@@ -20,3 +20,5 @@ knn: false
 knn_database: '${by_budget:{smoke: 2000, default: 20000, paper: 100000}}'
 knn_ks: [1, 5, 10, 20]
 knn_features: log
+# null = the run's device (the top-level `device`); or auto, cpu, cuda, cuda:N for this component alone
+device: null

@@ -10,3 +10,5 @@ lam_decay: 0.25
 lam_every: 100000
 init_std: 0.01
 lr: 0.01
+# null = the run's device (the top-level `device`); or auto, cpu, cuda, cuda:N for this component alone
+device: null

@@ -12,3 +12,5 @@ ent_coef: 0.02
 max_grad_norm: 0.1
 seed: ${seed}
 baseline_decay: 0.0
+# null = the run's device (the top-level `device`); or auto, cpu, cuda, cuda:N for this component alone
+device: null

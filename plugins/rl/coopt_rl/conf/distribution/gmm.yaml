@@ -10,3 +10,5 @@ prune_every: "${by_budget:{smoke: 1024, default: 40000, paper: 100000000}}"
 prune_count: 1
 min_components: 1
 seed: ${seed}
+# null = the run's device (the top-level `device`); or auto, cpu, cuda, cuda:N for this component alone
+device: null

@@ -11,3 +11,5 @@ learning_starts: "${by_budget:{smoke: 8, default: 2000, paper: 10000}}"
 updates_per_step: 1.0
 init_alpha: 0.1
 threads: 1
+# null = the run's device (the top-level `device`); or auto, cpu, cuda, cuda:N for this component alone
+device: null

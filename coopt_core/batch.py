@@ -11,6 +11,14 @@ processes, or remotely; see :mod:`coopt_core.executor`). A simulator supplies th
 engine; the bookkeeping every worker shares (auto-reset, returns, lengths, unstable episodes) is
 written once, in :class:`BatchWorker`. :class:`EnvWorker` steps a list of ``gymnasium.Env`` and is
 what a simulator gets by default.
+
+Snapshots (optional). A batch whose workers can hand over their state gives a snapshot
+(:meth:`DesignBatchEnv.snapshot`): everything needed to continue its episodes bit for bit in a
+fresh batch of the same designs (:meth:`DesignBatchEnv.restore`), such as a checkpoint holds. It is
+kept per design, so it restores into a batch cut into other shards. A worker declares the
+capability by overriding :meth:`BatchWorker._snapshot` and :meth:`BatchWorker._restore` (the
+default: None, it cannot snapshot; the batch's snapshot is then None); :class:`EnvWorker` snapshots
+envs that are :class:`SnapshotEnv`.
 """
 
 from __future__ import annotations
@@ -22,8 +30,10 @@ from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
+import torch
 
 from coopt_core.design_space import Design
+from coopt_core.errors import ConfigError
 
 if TYPE_CHECKING:
     from coopt_core.executor import Executor
@@ -57,6 +67,72 @@ class BatchStep:
     final_obs: np.ndarray
     """Observation that ended the episode where ``terminated | truncated`` (for bootstrapping), else ``obs``."""
     episodes: list[EpisodeRecord] = field(default_factory=list)
+
+
+SNAPSHOT_FORMAT = 1
+"""Version of :meth:`DesignBatchEnv.snapshot`'s layout."""
+
+
+def _checkpoint_safe(obj: Any) -> Any:
+    """``obj`` with numpy arrays as tensors and numpy scalars as Python numbers (what checkpoints hold)."""
+    if isinstance(obj, np.ndarray):
+        return torch.from_numpy(obj.copy())
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, dict):
+        return {k: _checkpoint_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_checkpoint_safe(v) for v in obj]
+    return obj
+
+
+def _arrays(obj: Any) -> Any:
+    """Inverse of :func:`_checkpoint_safe`: tensors back to numpy arrays (lists stay lists)."""
+    if isinstance(obj, torch.Tensor):
+        return obj.detach().cpu().numpy().copy()
+    if isinstance(obj, dict):
+        return {k: _arrays(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_arrays(v) for v in obj]
+    return obj
+
+
+def _described(obj: Any) -> str:
+    """A short description of a snapshot's content for an error message."""
+    if isinstance(obj, dict):
+        return f"with the keys {sorted(map(str, obj))}"
+    if isinstance(obj, (list, tuple)):
+        return f"of {len(obj)} entries"
+    return repr(obj)[:60]
+
+
+def snapshot_part(snapshot: Any, key: str, kind: type | tuple[type, ...], what: str) -> Any:
+    """``snapshot[key]`` checked to be of ``kind``, for the ``_restore`` of workers and shards.
+
+    Raises:
+        ConfigError: Naming ``what`` the snapshot belongs to, where the key is missing or of another type.
+    """
+    if not isinstance(snapshot, dict) or key not in snapshot:
+        raise ConfigError(f"The snapshot of {what} lacks '{key}' (it is a {type(snapshot).__name__} "
+                          f"{_described(snapshot)}).")
+    value = snapshot[key]
+    if not isinstance(value, kind):
+        names = kind.__name__ if isinstance(kind, type) else " or ".join(k.__name__ for k in kind)
+        raise ConfigError(f"The snapshot of {what} holds a {type(value).__name__} as '{key}'; it must be {names}.")
+    return value
+
+
+def restore_array(target: np.ndarray, value: Any, what: str) -> None:
+    """Copy a snapshot's array into ``target`` in place, checking its shape.
+
+    Raises:
+        ConfigError: Naming ``what`` and both shapes, where they differ.
+    """
+    arr = np.asarray(value)
+    if arr.shape != target.shape:
+        raise ConfigError(f"The snapshot of {what} holds an array of shape {arr.shape}; this batch's is "
+                          f"{target.shape} (a snapshot of other designs or another simulator).")
+    np.copyto(target, arr, casting="unsafe")
 
 
 class DesignBatchEnv(abc.ABC):
@@ -121,8 +197,42 @@ class DesignBatchEnv(abc.ABC):
             raise IndexError(f"design {index} of a batch of {self.num_envs}")
         return self._render(int(index), int(width), int(height))
 
+    def snapshot(self) -> dict[str, Any] | None:
+        """The state of every design's episode, for :meth:`restore` into a fresh batch of the same designs.
+
+        Taken after a step (or reset), it holds what the next steps depend on (engine states,
+        step counts, returns so far, the random state of later resets), as tensors, numbers,
+        strings, lists and dicts only, so a checkpoint can hold it. None where the batch cannot
+        snapshot (its simulator's workers do not offer it); then a fresh batch starts new episodes.
+        """
+        state = self._snapshot()
+        return None if state is None else _checkpoint_safe(state)
+
+    def restore(self, snapshot: dict[str, Any]) -> None:
+        """Continue the episodes of :meth:`snapshot` (of a batch of the same designs, however cut into shards).
+
+        The next :meth:`step` then gives what the snapshotted batch's next step gave, bit for bit.
+        The caller keeps the last observations itself (as it kept those of the snapshotted batch).
+
+        Raises:
+            ConfigError: For a snapshot of another batch (other designs, another simulator) or a
+                damaged one, naming what does not fit.
+        """
+        if not isinstance(snapshot, dict) or snapshot.get("format") != SNAPSHOT_FORMAT:
+            raise ConfigError(f"A batch snapshot is a dict of format {SNAPSHOT_FORMAT}; got "
+                              f"{type(snapshot).__name__} {_described(snapshot)}.")
+        self._restore(_arrays(snapshot))
+
     def close(self) -> None:
         """Release worker processes or native resources."""
+
+    def _snapshot(self) -> dict[str, Any] | None:
+        """The batch's snapshot (numpy arrays allowed), or None: it cannot snapshot (the default)."""
+        return None
+
+    def _restore(self, snapshot: dict[str, Any]) -> None:
+        """Restore a snapshot of :meth:`_snapshot` (only called where it gave one)."""
+        raise ConfigError(f"A {type(self).__name__} cannot restore a snapshot: it takes none.")
 
     @abc.abstractmethod
     def _reset(self, seed: int | None) -> np.ndarray: ...
@@ -211,8 +321,50 @@ class BatchWorker(abc.ABC):
         """A frame of design ``index`` of the shard; None where the engine cannot render."""
         return self._render(index, width, height)
 
+    def snapshot(self) -> list[dict[str, Any]] | None:
+        """One snapshot per design of the shard (see :meth:`DesignBatchEnv.snapshot`); None where the
+        engine cannot snapshot."""
+        if self._returns is None or self._lengths is None:
+            raise RuntimeError("reset a batch worker before taking its snapshot")
+        engine = self._snapshot()
+        if engine is None:
+            return None
+        if len(engine) != len(self._returns):
+            raise RuntimeError(f"{type(self).__name__}._snapshot gave {len(engine)} snapshots for "
+                               f"{len(self._returns)} designs")
+        return [{"worker": type(self).__name__, "return": float(self._returns[i]), "length": int(self._lengths[i]),
+                 "engine": e} for i, e in enumerate(engine)]
+
+    def restore(self, snapshots: list[dict[str, Any]]) -> None:
+        """Continue the episodes of :meth:`snapshot`'s per-design snapshots (of the shard's designs).
+
+        Raises:
+            ConfigError: For snapshots of another worker or another number of designs.
+        """
+        obs_sizes, _ = self.sizes()  # fresh counters
+        what = f"a shard of {len(obs_sizes)} designs ({type(self).__name__})"
+        if not isinstance(snapshots, list) or len(snapshots) != len(obs_sizes):
+            raise ConfigError(f"The snapshot of {what} holds {_described(snapshots)} instead of one per design.")
+        for i, snap in enumerate(snapshots):
+            worker = snapshot_part(snap, "worker", str, what)
+            if worker != type(self).__name__:
+                raise ConfigError(f"The snapshot of {what} was taken from a {worker}: another simulator's batch.")
+            assert self._returns is not None and self._lengths is not None
+            self._returns[i] = float(snapshot_part(snap, "return", (int, float), what))
+            self._lengths[i] = int(snapshot_part(snap, "length", int, what))
+        self._restore([snap.get("engine") for snap in snapshots])
+
     def close(self) -> None:
         """Release the engine."""
+
+    def _snapshot(self) -> list[Any] | None:
+        """The engine's snapshot of each design (numbers, strings, numpy arrays, lists and dicts), or
+        None: the engine cannot snapshot (the default). Called after a step or reset."""
+        return None
+
+    def _restore(self, snapshots: list[Any]) -> None:
+        """Put every design back into the state of its :meth:`_snapshot` (raise ConfigError where one does not fit)."""
+        raise ConfigError(f"{type(self).__name__} cannot restore a snapshot: it takes none.")
 
     @abc.abstractmethod
     def _sizes(self) -> tuple[Sequence[int], Sequence[int]]:
@@ -234,6 +386,23 @@ class BatchWorker(abc.ABC):
         return None
 
 
+class SnapshotEnv(abc.ABC):
+    """The optional capability of a ``gymnasium.Env`` in a batch: hand over its state and take it back.
+
+    Mix it into an env class (``class MyEnv(SnapshotEnv, gym.Env)``) so that batches of the env
+    snapshot (:meth:`DesignBatchEnv.snapshot`); the batch saves the env's ``np_random`` itself.
+    """
+
+    @abc.abstractmethod
+    def snapshot_state(self) -> dict[str, Any]:
+        """What the env's next steps depend on besides ``np_random``: numbers, strings, numpy arrays,
+        lists and dicts (copies, not views of live buffers)."""
+
+    @abc.abstractmethod
+    def restore_state(self, state: dict[str, Any]) -> None:
+        """Inverse of :meth:`snapshot_state`, on an env built for the same design."""
+
+
 class EnvWorker(BatchWorker):
     """A shard of ``gymnasium.Env``, one per design, stepped one after the other.
 
@@ -241,7 +410,7 @@ class EnvWorker(BatchWorker):
     space is refused). An env whose ``info``
     contains ``unstable=True`` ends its episode flagged. Env ``j`` of a shard that starts at global
     index ``offset`` resets with seed ``seed + offset + j``, so a batch's numbers do not depend on how
-    it is cut into shards.
+    it is cut into shards. The shard snapshots where every env is a :class:`SnapshotEnv`.
 
     Args:
         envs: One environment per design.
@@ -305,6 +474,26 @@ class EnvWorker(BatchWorker):
             terminated[i], truncated[i] = bool(term), bool(trunc)
             unstable[i] = bool(info.get("unstable", False))
         return ShardStep(self._obs.copy(), reward, terminated, truncated, unstable)
+
+    def _snapshot(self) -> list[Any] | None:
+        if not all(isinstance(env, SnapshotEnv) for env in self.envs):
+            return None
+        return [{"env": env.snapshot_state(), "np_random": env.np_random.bit_generator.state}
+                for env in self.envs if isinstance(env, SnapshotEnv)]
+
+    def _restore(self, snapshots: list[Any]) -> None:
+        if not all(isinstance(env, SnapshotEnv) for env in self.envs):
+            raise ConfigError(f"A snapshot of {len(self.envs)} envs cannot be restored: "
+                              f"{type(self.envs[0]).__name__} and the others must all be SnapshotEnv.")
+        for env, snap in zip(self.envs, snapshots):
+            assert isinstance(env, SnapshotEnv)
+            what = f"a {type(env).__name__}"
+            rng = snapshot_part(snap, "np_random", dict, what)
+            try:
+                env.np_random.bit_generator.state = rng
+            except (TypeError, ValueError, KeyError) as exc:
+                raise ConfigError(f"The snapshot of {what} holds a random state that does not fit: {exc}") from None
+            env.restore_state(snapshot_part(snap, "env", dict, what))
 
     def _render(self, index: int, width: int, height: int) -> np.ndarray | None:
         env = self.envs[index]
@@ -378,6 +567,19 @@ class ShardedDesignBatchEnv(DesignBatchEnv):
             np.concatenate([st.terminated for st in steps]), np.concatenate([st.truncated for st in steps]),
             self._gather([st.final_obs for st in steps]), episodes,
         )
+
+    def _snapshot(self) -> dict[str, Any] | None:
+        shards = self.executor.call("snapshot", [()] * len(self.slices))
+        if any(s is None for s in shards):
+            return None
+        return {"format": SNAPSHOT_FORMAT, "designs": [d for s in shards for d in s]}
+
+    def _restore(self, snapshot: dict[str, Any]) -> None:
+        designs = snapshot_part(snapshot, "designs", list, f"a batch of {self.num_envs} designs")
+        if len(designs) != self.num_envs:
+            raise ConfigError(f"The snapshot holds {len(designs)} designs' episodes; this batch has {self.num_envs} "
+                              "designs (a snapshot of another batch).")
+        self.executor.call("restore", [(designs[s],) for s in self.slices])  # per design: any cut fits
 
     def _render(self, index: int, width: int, height: int) -> np.ndarray | None:
         for k, s in enumerate(self.slices):
@@ -453,6 +655,12 @@ class PaddedBatchEnv(DesignBatchEnv):
 
     def _render(self, index: int, width: int, height: int) -> np.ndarray | None:
         return self.env.render(index, width, height)
+
+    def _snapshot(self) -> dict[str, Any] | None:
+        return self.env._snapshot()
+
+    def _restore(self, snapshot: dict[str, Any]) -> None:
+        self.env._restore(snapshot)
 
     def close(self) -> None:
         self.env.close()

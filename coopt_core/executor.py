@@ -4,7 +4,9 @@ An executor hosts one worker (a :class:`~coopt_core.batch.BatchWorker`) per shar
 calls the same method on all of them at once. Only :class:`~coopt_core.batch.ShardedDesignBatchEnv`
 uses it; simulators pick one by name (``sim.executor``) through :func:`executor_for`, and algorithms
 never see it. A remote backend implements the same methods (``start`` creates the workers where
-they run, ``call`` broadcasts a method call and gathers the results in order).
+they run, ``call`` broadcasts a method call and gathers the results in order). The methods called
+are the worker's public ones, ``snapshot`` and ``restore`` of a batch snapshot included, so a
+backend that forwards calls by name supports snapshots as it is.
 """
 
 from __future__ import annotations

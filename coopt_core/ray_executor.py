@@ -12,12 +12,12 @@ after the run), ``"auto"`` or ``"ray://host:port"`` joins an existing cluster. A
 evaluation during training) shares them instead of waiting.
 
 Lost workers: a worker is deterministic given its factory and the calls it received, so the
-executor keeps each shard's calls since its last ``reset`` (at most ``replay_limit`` steps). When an
-actor dies (its process or its node), the shard is rebuilt on a live node and the calls are
-replayed, which puts it in the state it had; the interrupted call is then made again, so the run
-ends as an undisturbed one would. Without a live node, or past the replay limit, the call raises
-:class:`WorkerLostError` (a :class:`~coopt_core.errors.CooptError`: the run stops after its last
-checkpoint and ``coopt resume`` continues it).
+executor keeps each shard's calls since its last ``reset`` or ``restore`` of a snapshot (at most
+``replay_limit`` steps). When an actor dies (its process or its node), the shard is rebuilt on a
+live node and the calls are replayed, which puts it in the state it had; the interrupted call is
+then made again, so the run ends as an undisturbed one would. Without a live node, or past the
+replay limit, the call raises :class:`WorkerLostError` (a :class:`~coopt_core.errors.CooptError`:
+the run stops after its last checkpoint and ``coopt resume`` continues it).
 """
 
 from __future__ import annotations
@@ -189,7 +189,7 @@ class RayExecutor(Executor):
 
     def _record(self, index: int, method: str, args: tuple) -> None:
         log = self.logs[index]
-        if method in ("reset", "sizes"):
+        if method in ("reset", "sizes", "restore"):  # the worker's state no longer depends on earlier calls
             self.logs[index] = [(method, args)]
         elif log is not None and method == "step":
             log.append((method, args))

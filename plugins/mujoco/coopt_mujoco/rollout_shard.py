@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from concurrent.futures import ThreadPoolExecutor
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -170,8 +171,10 @@ class MujocoRolloutShard(MujocoShard):
             for i, s, t in zip(job.idx, *job.slots()):
                 state_at[i], sens_at[i] = s, t
         layout = StateLayout(self.compiled, n_joints, n_feet, slots=(at, state_at, sens_at))
+        self._job_of: dict[int, _Job | _Single] = {}
         for job in self.jobs:
             job.bind(layout.buf)
+            self._job_of.update((int(i), job) for i in job.idx)
         # the most expensive jobs first, so that the threads finish together
         self.jobs.sort(key=lambda j: -len(j.idx) * j.nv)
         return layout
@@ -196,6 +199,12 @@ class MujocoRolloutShard(MujocoShard):
         warn_sum = w[:, _BAD_WARNINGS[0]] + w[:, _BAD_WARNINGS[1]] + w[:, _BAD_WARNINGS[2]]
         self._bad = (self.layout.time < t0 + 0.5 * self._dt) | (warn_sum != self._warn_sum)
         self._warn_sum = warn_sum
+
+    def snapshot_robot(self, i: int) -> dict[str, Any]:
+        if not isinstance(self._job_of[i], _Single):  # stepped by rollout: its own MjData lags behind the buffer
+            c = self.compiled[i]
+            mujoco.mj_setState(c.model, c.data, self.layout.state_view(i), STATE_SPEC)
+        return super().snapshot_robot(i)
 
     def _sync(self, i: int) -> None:
         c = self.compiled[i]

@@ -6,21 +6,28 @@ frame_skip)`` per robot; MuJoCo releases the GIL inside it, so with ``nthread > 
 threads step disjoint robots in parallel (this thread is one of them). After stepping, each robot's
 state and sensor values are copied into one flat buffer (:mod:`coopt_mujoco.layout`), from which
 the whole shard is read with a few vectorised numpy calls.
+
+Snapshots (:class:`~coopt_robot.batch.SnapshotShard`): a robot's snapshot is its ``MjData``'s
+integration state (``mjSTATE_INTEGRATION``: time, positions, velocities, actuator and plugin
+states, controls, applied forces, solver warm start and the rest that ``mj_step`` reads), its slots
+of the flat buffer and its warning counters, so a restored robot steps on bit for bit.
 """
 
 from __future__ import annotations
 
 import re
 from concurrent.futures import ThreadPoolExecutor
-from typing import Any
+from typing import Any, ClassVar
 
 import mujoco
 import numpy as np
+from coopt_robot.batch import SnapshotShard
 from coopt_robot.description import RobotDescription
-from coopt_robot.locomotion import LocomotionTask, RigidShard, RobotState
+from coopt_robot.locomotion import LocomotionTask, RobotState
 from coopt_robot.mjcf import PhysicsOptions
 from coopt_robot.terrain import Terrain
 
+from coopt_core.batch import restore_array, snapshot_part
 from coopt_core.loggers import report_engine_warning
 from coopt_mujoco.compile import CompiledRobot, compile_robot
 from coopt_mujoco.layout import STATE_SPEC, StateLayout
@@ -29,6 +36,8 @@ _BAD_WARNINGS = [int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarning.mj
                  int(mujoco.mjtWarning.mjWARN_BADQVEL)]
 _DETAILS = re.compile(r" at |\. ")
 """Where a MuJoCo warning's details (the DOF, the time) start: "Nan, Inf or huge value in QACC at DOF 3. ..."."""
+_INTEGRATION = int(mujoco.mjtState.mjSTATE_INTEGRATION)
+"""The state a snapshot keeps of a robot's ``MjData``: all that ``mj_step`` reads."""
 
 
 def _on_mujoco_warning(text: str) -> None:
@@ -37,13 +46,15 @@ def _on_mujoco_warning(text: str) -> None:
     report_engine_warning("MuJoCo", _DETAILS.split(text, maxsplit=1)[0].rstrip("."), text)
 
 
-class MujocoShard(RigidShard):
+class MujocoShard(SnapshotShard):
     """``k`` robots, one ``MjModel``/``MjData`` each (designs may differ arbitrarily).
 
     Args:
         nthread: Threads stepping the robots (this one included); 1 steps them in a plain loop.
         render_size: ``(width, height)`` of the offscreen renderer created on the first ``render``.
     """
+
+    engine: ClassVar[str] = "mujoco"
 
     def __init__(self, nthread: int = 1, render_size: tuple[int, int] = (320, 240)) -> None:
         self.nthread = max(1, int(nthread))
@@ -146,6 +157,36 @@ class MujocoShard(RigidShard):
     def read(self, out: RobotState) -> None:
         self.layout.read(out)
         np.logical_not(self._bad, out=out.stable)
+
+    # -- snapshots -----------------------------------------------------------------------------
+    def snapshot_robot(self, i: int) -> dict[str, Any]:
+        m, d = self.compiled[i].model, self.compiled[i].data
+        integration = np.empty(mujoco.mj_stateSize(m, _INTEGRATION))
+        mujoco.mj_getState(m, d, integration, _INTEGRATION)
+        return {"data": integration, "state": self.layout.state_view(i).copy(),
+                "sensors": self.layout.sens_view(i).copy(), "warning_number": d.warning.number.copy(),
+                "warning_lastinfo": d.warning.lastinfo.copy(), "warnings": self._warnings[i].copy(),
+                "warn_sum": self._warn_sum[i : i + 1].copy(), "bad": self._bad[i : i + 1].copy()}
+
+    def restore_robot(self, i: int, state: dict[str, Any]) -> None:
+        m, d = self.compiled[i].model, self.compiled[i].data
+        what = f"MuJoCo robot {i} of the shard"
+
+        def put(target: np.ndarray, key: str) -> None:
+            restore_array(target, snapshot_part(state, key, np.ndarray, what), what)
+
+        integration = np.empty(mujoco.mj_stateSize(m, _INTEGRATION))
+        put(integration, "data")
+        mujoco.mj_setState(m, d, integration, _INTEGRATION)
+        mujoco.mj_forward(m, d)  # positions of bodies for rendering; the state is what was saved
+        mujoco.mj_setState(m, d, integration, _INTEGRATION)
+        put(self.layout.state_view(i), "state")
+        put(self.layout.sens_view(i), "sensors")
+        put(d.warning.number, "warning_number")
+        put(d.warning.lastinfo, "warning_lastinfo")
+        put(self._warnings[i], "warnings")
+        put(self._warn_sum[i : i + 1], "warn_sum")
+        put(self._bad[i : i + 1], "bad")
 
     # -- rendering -----------------------------------------------------------------------------
     def render(self, i: int, width: int, height: int) -> np.ndarray:

@@ -138,15 +138,37 @@ class PPO:
         self.timing = {"collect_s": 0.0, "update_s": 0.0}
 
     # -- environment ----------------------------------------------------------------------------
-    def attach(self, env: DesignBatchEnv, seed: int | None = None) -> None:
-        """Start collecting from ``env`` (reset with ``seed``)."""
+    def attach(self, env: DesignBatchEnv, seed: int | None = None, episodes: dict[str, Any] | None = None) -> None:
+        """Start collecting from ``env``: reset with ``seed``, or continue its episodes.
+
+        Args:
+            env: The batch.
+            seed: Seed of the reset.
+            episodes: Where ``env`` continues the episodes of another batch (restored from its
+                snapshot), that batch's :meth:`episode_state`; ``env`` is then not reset.
+        """
         self.env = env
         dev = self.device
-        self._obs = to_device(env.reset(seed=seed), dev, torch.float32)
+        if episodes is None:
+            self._obs = to_device(env.reset(seed=seed), dev, torch.float32)
+        else:
+            self._obs = to_device(episodes["obs"], dev, torch.float32)
         self._feats = to_device(np.asarray(env.features, dtype=np.float32).reshape(env.num_envs, -1), dev)
         self._obs_mask = to_device(env.obs_mask, dev, torch.float32)
         self._act_mask = to_device(env.act_mask, dev, torch.float32)
         self._disc_ret = torch.zeros(env.num_envs, dtype=torch.float64, device=dev)
+        if episodes is not None:
+            obs, disc = episodes["obs"], episodes["disc_ret"]
+            if tuple(obs.shape) != (env.num_envs, env.obs_dim) or tuple(disc.shape) != (env.num_envs,):
+                raise ValueError(f"episodes of observations {tuple(obs.shape)} and returns {tuple(disc.shape)} for a "
+                                 f"batch of {env.num_envs} designs with observations of size {env.obs_dim}")
+            self._disc_ret = to_device(disc, dev, torch.float64)
+
+    def episode_state(self) -> dict[str, torch.Tensor]:
+        """What collecting from the attached env carries from one step to the next: its last
+        observations and each episode's discounted return so far (CPU tensors)."""
+        assert self.env is not None, "attach an environment first"
+        return {"obs": self._obs.detach().cpu().clone(), "disc_ret": self._disc_ret.detach().cpu().clone()}
 
     def _inputs(self, obs: torch.Tensor) -> torch.Tensor:
         return self.policy.inputs(obs, self._feats, self._obs_mask)

@@ -42,7 +42,8 @@ class PPOTrainerConfig(PPOConfig):
     Attributes:
         threads: Torch/BLAS threads; None keeps what the runner set (the free cores, or the run's
             ``threads``), ``"auto"`` re-measures the free cores.
-        keep_episodes: Keep the batch env between calls with identical designs.
+        keep_episodes: Keep the batch env between calls with identical designs (its unfinished
+            episodes go on; a checkpoint holds them where the simulator's batches snapshot).
         device: Where the policy, the rollout buffers and the updates live: ``auto``, ``cpu``,
             ``cuda`` or ``cuda:N``; None: the run's ``device`` (the CPU outside a run).
     """
@@ -65,6 +66,12 @@ class PPOTrainer(ControllerTrainer):
     batch when the designs are the same, so long episodes continue across calls), collects about
     ``env_steps`` steps in iterations of ``n_steps`` steps per design, and updates after each. Give
     every design at least one episode length of steps per call so that each gets a return.
+
+    Where the kept batch snapshots (:meth:`~coopt_core.batch.DesignBatchEnv.snapshot`; the MuJoCo and
+    PyBullet simulators' batches do), :meth:`state_dict` holds its unfinished episodes and
+    :meth:`load_state_dict` rebuilds the batch of those designs and restores them, so a resumed run
+    continues them exactly; a batch that cannot snapshot is not saved, and the next call starts
+    new episodes.
 
     The policy and the learner live on ``device`` (see :class:`~coopt_rl.ppo.PPO` for what stays
     there); evaluation and rendering step numpy batches with it from the CPU.
@@ -93,6 +100,7 @@ class PPOTrainer(ControllerTrainer):
         self.keep_episodes = bool(settings.keep_episodes)
         self.env: DesignBatchEnv | None = None
         self._env_key: str | None = None
+        self._env_seed = 0  # the seed the batch was built with
         self._env_age = 0  # env steps per design since the batch was built
 
     # -- ControllerTrainer --------------------------------------------------------------------
@@ -154,7 +162,8 @@ class PPOTrainer(ControllerTrainer):
         new_layout = lifetime is not None and self._env_age >= lifetime
         if new_layout or not (self.keep_episodes and key == self._env_key and self.env is not None):
             self._close_env()
-            self.env = self._make_batch(designs, self.ctx.next_seed())
+            self._env_seed = self.ctx.next_seed()
+            self.env = self._make_batch(designs, self._env_seed)
             self._env_key, self._env_age = key, 0
             self.learner.attach(self.env, seed=self.ctx.next_seed())
         t0 = time.perf_counter()
@@ -225,8 +234,55 @@ class PPOTrainer(ControllerTrainer):
         return out
 
     def state_dict(self) -> dict[str, Any]:
-        return {"learner": self.learner.state_dict(), "config": asdict(self.config)}
+        """The learner's state and, where the kept batch snapshots, its unfinished episodes (``episodes``)."""
+        state = self.controller_state()
+        if self.keep_episodes and self.env is not None and self._env_key is not None:
+            batch = self.env.snapshot()
+            if batch is not None:
+                state["episodes"] = {"designs": self._env_key, "seed": self._env_seed, "age": self._env_age,
+                                     "batch": batch, "learner": self.learner.episode_state()}
+        return state
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Inverse of :meth:`state_dict`: with ``episodes``, the batch of those designs is rebuilt and
+        restored, so the next :meth:`train` call on them continues its episodes.
+
+        Raises:
+            CorruptCheckpointError: For kept episodes that do not restore (damaged, or of another
+                simulator or space), naming why.
+        """
+        self.load_controller_state(state)
+        episodes = state.get("episodes")
+        if self.keep_episodes and episodes is not None:
+            self._restore_episodes(episodes)
+
+    def controller_state(self) -> dict[str, Any]:
+        """The learner's state (policy, optimizer, normalizers), without kept episodes."""
+        return {"learner": self.learner.state_dict(), "config": asdict(self.config)}
+
+    def load_controller_state(self, state: dict[str, Any]) -> None:
         self.learner.load_state_dict(state["learner"])
         self._close_env()
+
+    def _restore_episodes(self, episodes: dict[str, Any]) -> None:
+        from coopt_core.checkpoint import CorruptCheckpointError
+        from coopt_core.errors import CooptError
+
+        env = None
+        try:
+            key = episodes["designs"]
+            designs = [self.ctx.space.from_json(d) for d in json.loads(key)]
+            seed = int(episodes["seed"])
+            env = self._make_batch(designs, seed)
+            env.restore(episodes["batch"])
+            self.learner.attach(env, episodes=episodes["learner"])
+        except (CooptError, KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+            if env is not None:
+                env.close()
+            raise CorruptCheckpointError(
+                f"The checkpoint's unfinished episodes of trainer 'ppo' (trainer.keep_episodes=true) do not restore "
+                f"into a batch of their designs on simulator '{self.ctx.simulator.name}': "
+                f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}. The checkpoint is damaged, or was "
+                "written by another simulator or space; resume it with the simulator that wrote it."
+            ) from None
+        self.env, self._env_key, self._env_seed, self._env_age = env, key, seed, int(episodes["age"])

@@ -7,31 +7,64 @@ from typing import Any
 
 import pytest
 from omegaconf import DictConfig, OmegaConf
-from rl_toys import SMALL_MLP, SMALL_PPO, ToySim, make_ctx, toy_space
+from rl_toys import SMALL_MLP, SMALL_PPO, PointMass, ToySim, make_ctx, toy_space
 
+from coopt_core.batch import SnapshotEnv
 from coopt_core.hookspecs import Register, hookimpl
 from coopt_core.registry import Registry
 from coopt_core.run_context import RunContext
 from coopt_core.testing import AlgorithmContract, ControllerTrainerContract
 
 
+class SnapshotPointMass(SnapshotEnv, PointMass):
+    """The toy's point mass, whose batches snapshot (:class:`~coopt_core.batch.SnapshotEnv`)."""
+
+    def snapshot_state(self) -> dict[str, Any]:
+        return {"x": self.x, "v": self.v, "t": self.t}
+
+    def restore_state(self, state: dict[str, Any]) -> None:
+        self.x, self.v, self.t = float(state["x"]), float(state["v"]), int(state["t"])
+
+
+class SnapshotToySim(ToySim):
+    """The toy simulator on :class:`SnapshotPointMass`."""
+
+    def _make_env(self, space, design, task, seed):
+        return SnapshotPointMass(horizon=20, design_cost=1.0, design=design)
+
+
+def snapshot_ctx(run_dir: Path, cfg: dict[str, Any], seed: int) -> RunContext:
+    """:func:`rl_toys.make_ctx` on :class:`SnapshotToySim`."""
+    ctx = make_ctx(run_dir, cfg, seed=seed)
+    ctx.simulator = SnapshotToySim()
+    return ctx
+
+
 class TestPPOTrainer(ControllerTrainerContract):
-    train_steps = 2 * 20  # one 20-step episode per design
+    """PPO keeps its batch's unfinished episodes when the designs repeat, and its checkpoints hold them."""
+
+    train_steps = 2 * 20 + 2 * 7  # one 20-step episode per design, and 7 steps of the next
     timing_metrics = ("steps_per_s", "update_frac")
 
     def make_context(self, run_dir: Path, seed: int) -> RunContext:
-        return make_ctx(run_dir, {"trainer": SMALL_PPO}, seed=seed)
-    same_designs_resume_gap = (
-        "keep_episodes continues the last batch's episodes when the designs repeat; a checkpoint cannot hold "
-        "them, so a resumed trainer starts new episodes (trainer.keep_episodes=false resumes exactly)"
-    )
+        return snapshot_ctx(run_dir, {"trainer": SMALL_PPO}, seed=seed)
 
 
 class TestPPOTrainerWithoutKeptEpisodes(TestPPOTrainer):
-    same_designs_resume_gap = None
+    def make_context(self, run_dir: Path, seed: int) -> RunContext:
+        return snapshot_ctx(run_dir, {"trainer": {**SMALL_PPO, "keep_episodes": False}}, seed=seed)
+
+
+class TestPPOTrainerOnBatchesWithoutSnapshots(TestPPOTrainer):
+    """A simulator whose batches cannot snapshot: the checkpoint holds no episodes."""
+
+    same_designs_resume_gap = (
+        "the batch cannot snapshot, so a checkpoint holds no unfinished episodes and a resumed trainer starts "
+        "new ones (trainer.keep_episodes=false resumes exactly)"
+    )
 
     def make_context(self, run_dir: Path, seed: int) -> RunContext:
-        return make_ctx(run_dir, {"trainer": {**SMALL_PPO, "keep_episodes": False}}, seed=seed)
+        return make_ctx(run_dir, {"trainer": SMALL_PPO}, seed=seed)
 
 
 class ToyPlugin:
@@ -68,7 +101,7 @@ class ToyAlgorithmContract(AlgorithmContract):
 
 
 # One iteration per design: ppo keeps a batch's unfinished episodes while the designs repeat, which
-# no checkpoint holds (see TestPPOTrainer.same_designs_resume_gap).
+# the toy's checkpoints do not hold (see TestPPOTrainerOnBatchesWithoutSnapshots).
 SEARCH = {"total_steps": 4 * 80, "num_designs": 4, "steps_per_iter": 80, "envs": 2, "eval_episodes": 2}
 
 

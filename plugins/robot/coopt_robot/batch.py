@@ -1,19 +1,55 @@
-"""The rigid engines' shard of a batch: a :class:`~coopt_core.batch.BatchWorker` over a :class:`RigidShard`."""
+"""The rigid engines' shard of a batch: a :class:`~coopt_core.batch.BatchWorker` over a :class:`RigidShard`.
+
+A batch of an engine whose shard is a :class:`SnapshotShard` snapshots
+(:meth:`~coopt_core.batch.DesignBatchEnv.snapshot`): each robot's engine state, with the task's
+bookkeeping of its episode (step count, potential, starting height, reset-noise generator) and the
+last state it read.
+"""
 
 from __future__ import annotations
 
+import abc
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from typing import Any, ClassVar
 
 import numpy as np
 
-from coopt_core.batch import BatchWorker, ShardStep
+from coopt_core.batch import BatchWorker, ShardStep, restore_array, snapshot_part
+from coopt_core.errors import ConfigError
 from coopt_robot.description import RobotDescription
 from coopt_robot.locomotion import LocomotionRunner, LocomotionTask, RigidShard
 from coopt_robot.terrain import Terrain
 
 RESET_SEED_STRIDE = 7919
 """Design ``i`` of a batch reset with seed ``s`` draws its reset noise from ``s + RESET_SEED_STRIDE * i``."""
+
+
+class SnapshotShard(RigidShard):
+    """A :class:`RigidShard` that hands over each robot's engine state and takes it back (the optional
+    capability that makes its batches snapshot).
+
+    Attributes:
+        engine: Name of the engine, recorded in the snapshots (a snapshot restores only into its engine).
+    """
+
+    engine: ClassVar[str] = ""
+
+    @abc.abstractmethod
+    def snapshot_robot(self, i: int) -> dict[str, Any]:
+        """Everything robot ``i``'s next steps and reads depend on (numpy arrays and numbers, copies)."""
+
+    @abc.abstractmethod
+    def restore_robot(self, i: int, state: dict[str, Any]) -> None:
+        """Inverse of :meth:`snapshot_robot`, on a shard built for the same robots.
+
+        Raises:
+            ConfigError: Where the state does not fit the robot.
+        """
+
+
+_RUNNER_ARRAYS = ("h0", "potential", "steps", "last_terms")
+"""Per-robot arrays of the locomotion runner that carry an episode from one step to the next."""
 
 
 class RigidWorker(BatchWorker):
@@ -53,6 +89,40 @@ class RigidWorker(BatchWorker):
 
     def _render(self, index: int, width: int, height: int) -> np.ndarray | None:
         return self.runner.shard.render(index, width, height)
+
+    def _snapshot(self) -> list[Any] | None:
+        shard, runner = self.runner.shard, self.runner
+        if not isinstance(shard, SnapshotShard):
+            return None
+        state = {f.name: getattr(runner.state, f.name) for f in fields(runner.state) if f.name != "checked"}
+        return [{"engine_name": shard.engine, "robot": shard.snapshot_robot(i),
+                 "rng": runner.rngs[i].bit_generator.state,
+                 **{name: getattr(runner, name)[i : i + 1].copy() for name in _RUNNER_ARRAYS},
+                 "state": {name: arr[i : i + 1].copy() for name, arr in state.items()}}
+                for i in range(len(runner.robots))]
+
+    def _restore(self, snapshots: list[Any]) -> None:
+        shard, runner = self.runner.shard, self.runner
+        if not isinstance(shard, SnapshotShard):
+            raise ConfigError(f"The {type(shard).__name__} engine takes no snapshots: this batch cannot restore one.")
+        state = {f.name: getattr(runner.state, f.name) for f in fields(runner.state) if f.name != "checked"}
+        for i, snap in enumerate(snapshots):
+            what = f"robot {self.offset + i} ({shard.engine})"
+            engine = snapshot_part(snap, "engine_name", str, what)
+            if engine != shard.engine:
+                raise ConfigError(f"The snapshot of {what} was taken with the {engine} engine; it restores only "
+                                  "into a batch of that engine.")
+            for name in _RUNNER_ARRAYS:
+                restore_array(getattr(runner, name)[i : i + 1], snapshot_part(snap, name, np.ndarray, what), what)
+            saved = snapshot_part(snap, "state", dict, what)
+            for name, arr in state.items():
+                restore_array(arr[i : i + 1], snapshot_part(saved, name, np.ndarray, what), what)
+            try:
+                runner.rngs[i].bit_generator.state = snapshot_part(snap, "rng", dict, what)
+            except (TypeError, ValueError, KeyError) as exc:
+                raise ConfigError(f"The snapshot of {what} holds a reset-noise state that does not fit: "
+                                  f"{exc}") from None
+            shard.restore_robot(i, snapshot_part(snap, "robot", dict, what))
 
     def close(self) -> None:
         self.runner.shard.close()

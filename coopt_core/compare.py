@@ -1,5 +1,11 @@
 """``coopt compare``: aggregate finished runs (or whole sweeps) into one table and a plot.
 
+Runs are grouped by every config key that differs between them; the table and the plot name only
+the keys that the command lines changed (the overrides Hydra records in each run's
+``.hydra/overrides.yaml``): a sweep over ``+algorithm=coopt,fixed_design`` shows the algorithm, not
+each key in which the two algorithms' configs differ. Without that record for every run, or where
+those keys would not tell the groups apart, every differing key is shown.
+
 A run whose ``summary.json`` or ``config.yaml`` is damaged is named in a warning on stderr and left
 out; the others are compared.
 """
@@ -25,6 +31,8 @@ IGNORED_KEYS = {"hydra", "progress", "threads"}
 SEED_KEY = "seed"
 """Seeds never separate groups either, at any depth: component seeds (``distribution.seed: ${seed}``)
 follow the run's."""
+COLUMN_GROUPS = ("space", "sim", "algorithm")
+"""Config groups that are columns of every table (from ``summary.json``)."""
 
 
 def find_runs(dirs: Sequence[Path]) -> list[Path]:
@@ -58,6 +66,48 @@ def _config(run: Path) -> dict[str, Any]:
         return {}
     data = OmegaConf.to_container(read_config(path), resolve=False)
     return _flat(data) if isinstance(data, dict) else {}
+
+
+def recorded_overrides(run: Path) -> dict[str, str] | None:
+    """The overrides of the command line that made a run, as Hydra recorded them
+    (``.hydra/overrides.yaml``): ``{key: value}``, a config group's override under the group's name;
+    None where the run has no readable record."""
+    path = run / ".hydra" / "overrides.yaml"
+    try:
+        data = OmegaConf.to_container(OmegaConf.load(path)) if path.is_file() else None
+    except Exception:  # noqa: BLE001 - a damaged record is no record; the table falls back
+        return None
+    if not isinstance(data, list):
+        return None
+    out = {}
+    for item in data:
+        key, sep, value = str(item).lstrip("+~").partition("=")
+        if sep:
+            out[key] = value
+    return out
+
+
+def shown_keys(varying: list[str], records: Sequence[dict[str, str] | None]) -> list[str]:
+    """The config keys that name what the command lines changed, among the keys that ``varying``
+    lists as differing between runs; ``varying`` itself where a run has no record.
+
+    An override that differs between the records shows its key (``trainer.lr``, and the keys below it
+    for a mapping), or ``GROUP.name`` for a config group (``+trainer=ppo,sac``), except for the groups
+    that are columns anyway (:data:`COLUMN_GROUPS`).
+    """
+    present = [r for r in records if r is not None]
+    if not records or len(present) < len(records):
+        return varying
+    changed = {k for r in present for k in r if len({other.get(k) for other in present}) > 1}
+    shown = []
+    for key in varying:
+        group = key[: -len(".name")] if key.endswith(".name") else None
+        if group in changed:
+            if group not in COLUMN_GROUPS:
+                shown.append(key)
+        elif any(key == c or (key.startswith(c + ".") and f"{c}.name" not in varying) for c in changed):
+            shown.append(key)
+    return shown
 
 
 def _summary(run: Path) -> dict[str, Any]:
@@ -138,8 +188,10 @@ def compare(dirs: Sequence[Path], out: Path | None = None) -> str:
             "_members": members,
         })
     rows.sort(key=lambda r: -r["mean"] if r["mean"] == r["mean"] else math.inf)
-    columns = list(dict.fromkeys(["space", "sim", "algorithm", *varying, "score", "mean", "std", "runs", "seeds",
-                                  "wall_time_s"]))
+    shown = shown_keys(varying, [recorded_overrides(r) for r in runs])
+    if len({tuple(str(row.get(k)) for k in [*COLUMN_GROUPS, *shown]) for row in rows}) < len(rows):
+        shown = varying  # the recorded overrides do not tell the groups apart: show every difference
+    columns = list(dict.fromkeys([*COLUMN_GROUPS, *shown, "score", "mean", "std", "runs", "seeds", "wall_time_s"]))
     out = Path(out) if out is not None else Path(dirs[0])
 
     def fmt(v: Any) -> str:
@@ -160,7 +212,7 @@ def compare(dirs: Sequence[Path], out: Path | None = None) -> str:
         target = out / "compare.md"
         target.write_text(table + "\n")
         target = out / "compare.png"
-        _plot(rows, varying, target)
+        _plot(rows, shown, target)
     except OSError as exc:
         raise CooptError(f"Cannot write '{target}': {exc.strerror or exc}. Choose another place with "
                          "--out DIR.") from None

@@ -24,6 +24,7 @@ from pathlib import Path
 import torch
 
 from coopt_core.config import compose_run_config
+from coopt_core.errors import CooptError
 from coopt_core.registry import get_registry
 from coopt_core.runner import build_context
 
@@ -74,4 +75,7 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except CooptError as exc:  # e.g. --device cuda where torch sees no CUDA device
+        raise SystemExit(f"bench_device: {exc}") from None

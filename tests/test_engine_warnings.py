@@ -5,6 +5,7 @@ final lines."""
 from __future__ import annotations
 
 import json
+import os
 import re
 import sys
 import threading
@@ -51,7 +52,7 @@ def test_an_exploding_design_prints_counted_lines(monkeypatch, tmp_path, capfd):
     assert re.search(rf"unstable episodes: ({unstable['count']:,} of {unstable['episodes']:,}|all)", out), out
 
 
-def test_warnings_from_threads_are_counted_by_kind_and_printed_where_nothing_collects(capsys):
+def test_warnings_from_threads_are_counted_by_kind_and_counted_on_stderr_where_nothing_collects(capsys):
     def warn(thread: int) -> None:
         for i in range(500):
             report_engine_warning("Engine", "kind A" if i % 5 else "kind B", f"detail {thread}.{i % 20}")
@@ -73,5 +74,7 @@ def test_warnings_from_threads_are_counted_by_kind_and_printed_where_nothing_col
     rest = [f"[coopt]     and {(n - MAX_TEXTS) * 25:,} warnings with {n - MAX_TEXTS} other texts" for n in (64, 16)]
     assert [details[MAX_TEXTS + 1], details[-1]] == rest
 
-    report_engine_warning("Engine", "kind C", "said where nothing collects")
-    assert capsys.readouterr().err == "Engine warning: said where nothing collects\n"
+    for i in range(1000):
+        report_engine_warning("Engine", "kind C", f"said where nothing collects, {i}")
+    assert capsys.readouterr().err.splitlines() == ["Engine warning: said where nothing collects, 0", *[
+        f"Engine warning 'kind C': {n:,} times so far in process {os.getpid()}" for n in (10, 100, 1000)]]

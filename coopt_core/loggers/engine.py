@@ -6,7 +6,8 @@ diverges: thousands of lines for a design that explodes). While a run collects t
 (:class:`EngineWarnings`, the runner), they are counted; after each iteration the runner
 prints one line per kind on the terminal and writes the texts, counted, into the run's ``coopt.log``
 (:func:`write_engine_report`). Where nothing collects them (a script, a worker process of
-``sim.executor=process``), each text goes to stderr as the engine would have printed it.
+``sim.executor=process``), the first warning of each kind goes to stderr in full, then its count at
+10, 100, 1,000, ... warnings.
 """
 
 from __future__ import annotations
@@ -106,9 +107,24 @@ def report_engine_warning(engine: str, kind: str, text: str) -> None:
     collector = _collector
     if collector is not None and _collector_pid == os.getpid():
         collector.add(str(engine), str(kind), str(text))
-    else:  # nothing collects here (a child process inherits no collector): print as the engine would
+    else:  # nothing collects here (a child process inherits no collector)
         with contextlib.suppress(Exception):
-            print(f"{engine} warning: {text}", file=sys.stderr)
+            _print_uncollected(str(engine), str(kind), str(text))
+
+
+_uncollected: Counter[tuple[str, str]] = Counter()
+_uncollected_lock = threading.Lock()
+
+
+def _print_uncollected(engine: str, kind: str, text: str) -> None:
+    """The first warning of a kind in full on stderr, then its count at 10, 100, 1,000, ... times."""
+    with _uncollected_lock:
+        _uncollected[engine, kind] += 1
+        n = _uncollected[engine, kind]
+    if n == 1:
+        print(f"{engine} warning: {text}", file=sys.stderr)
+    elif str(n).strip("0") == "1":
+        print(f"{engine} warning '{kind}': {n:,} times so far in process {os.getpid()}", file=sys.stderr)
 
 
 def engine_warning_lines(tallies: list[EngineWarningTally], when: str) -> tuple[list[str], list[str]]:

@@ -27,16 +27,29 @@ integration ``q_s = q_{s-1} + dt qdot_s`` the accumulated torque at sub-step ``s
 Python cost per sub-step. Joint armature: see :func:`coopt_pybullet.build.link_mass_properties`.
 
 Resetting with reset noise lifts a robot whose limbs were swung into the ground clear of it.
+
+Snapshots (:class:`~coopt_robot.batch.SnapshotShard`): a robot's snapshot is its base pose and
+velocity and every movable joint's position and velocity as PyBullet reports them (restored with
+``resetBasePositionAndOrientation``, ``resetBaseVelocity`` and ``resetJointState``), with the joint
+state its next spring and damping torques start from. A restored robot steps on to within rounding,
+not bit for bit: PyBullet keeps a base's angular velocity in the base frame and reports it in the
+world frame, so it comes back rotated twice (an error of about 1e-16 that grows as chaotic
+dynamics do; ``plugins/pybullet/tests/test_snapshots.py`` measures it). Bit-exact restores would
+need the whole world's ``saveBullet`` file, which only fits a batch cut into the same shards.
 """
 
 from __future__ import annotations
 
+from typing import Any, ClassVar
+
 import numpy as np
 import pybullet as p
+from coopt_robot.batch import SnapshotShard
 from coopt_robot.description import RobotDescription
-from coopt_robot.locomotion import LocomotionTask, RigidShard, RobotState
+from coopt_robot.locomotion import LocomotionTask, RobotState
 from coopt_robot.terrain import Terrain
 
+from coopt_core.batch import restore_array, snapshot_part
 from coopt_pybullet.build import (
     EXPLICIT_DAMPING_LIMIT,
     LANE,
@@ -73,7 +86,7 @@ def _same_body(a: RobotDescription, b: RobotDescription) -> bool:
         return False
 
 
-class PybulletShard(RigidShard):
+class PybulletShard(SnapshotShard):
     """``k`` robots in one PyBullet DIRECT client.
 
     Args:
@@ -82,6 +95,8 @@ class PybulletShard(RigidShard):
         armature: Model joint armature as rotor inertia (False: ignore it, as PyBullet's MJCF loader
             and ``pybullet_envs``' Roboschool robots do).
     """
+
+    engine: ClassVar[str] = "pybullet"
 
     def __init__(self, solver_iterations: int = 5, limit_force: float = 1e4, armature: bool = True) -> None:
         self.client = p.connect(p.DIRECT)
@@ -269,6 +284,37 @@ class PybulletShard(RigidShard):
                 k = self.built[i].foot_of_link.get(link, -1)
                 if k >= 0:
                     out.contact[i, k] = 1.0
+
+    # -- snapshots -----------------------------------------------------------------------------
+    def _movable_joints(self, b: BuiltRobot) -> list[int]:
+        c = self.client
+        return [j for j in range(p.getNumJoints(b.body, physicsClientId=c))
+                if p.getJointInfo(b.body, j, physicsClientId=c)[2] != p.JOINT_FIXED]
+
+    def snapshot_robot(self, i: int) -> dict[str, Any]:
+        c, b = self.client, self.built[i]
+        pos, orn = p.getBasePositionAndOrientation(b.body, physicsClientId=c)
+        lin, ang = p.getBaseVelocity(b.body, physicsClientId=c)
+        joints = self._movable_joints(b)
+        js = p.getJointStates(b.body, joints, physicsClientId=c) if joints else ()
+        # the base's y relative to its lane: a batch cut into other shards puts the robot in another lane
+        return {"base": np.array([pos[0], pos[1] - b.lane_y, pos[2], *orn, *lin, *ang], dtype=np.float64),
+                "joints": np.array([[s[0], s[1]] for s in js], dtype=np.float64).reshape(len(joints), 2),
+                "q": b.q.copy(), "qd": b.qd.copy(), "state_fresh": bool(b.state_fresh)}
+
+    def restore_robot(self, i: int, state: dict[str, Any]) -> None:
+        c, b = self.client, self.built[i]
+        what = f"PyBullet robot {i} of the shard"
+        joints = self._movable_joints(b)
+        base, js = np.zeros(13), np.zeros((len(joints), 2))
+        for target, key in ((base, "base"), (js, "joints"), (b.q, "q"), (b.qd, "qd")):
+            restore_array(target, snapshot_part(state, key, np.ndarray, what), what)
+        b.state_fresh = bool(snapshot_part(state, "state_fresh", bool, what))
+        pos = [float(base[0]), float(base[1]) + b.lane_y, float(base[2])]
+        p.resetBasePositionAndOrientation(b.body, pos, base[3:7].tolist(), physicsClientId=c)
+        p.resetBaseVelocity(b.body, base[7:10].tolist(), base[10:13].tolist(), physicsClientId=c)
+        for j, (q, qd) in zip(joints, js):
+            p.resetJointState(b.body, j, float(q), float(qd), physicsClientId=c)
 
     def render(self, i: int, width: int, height: int) -> np.ndarray:
         from coopt_pybullet.render import Viewer

@@ -132,3 +132,27 @@ def test_draws_follow_the_generator_and_boundaries_convert():
     t = to_device(arr, torch.device("cpu"), torch.float32)
     assert t.dtype == torch.float32 and np.array_equal(to_numpy(t), arr)
     assert to_numpy(arr) is arr
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="CUDA is visible here: device=cuda is valid")
+def test_coopt_run_with_cuda_where_none_is_visible_exits_2_before_writing_anything(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    coopt = str(Path(sys.executable).with_name("coopt"))
+    run_dir = tmp_path / "run"
+    proc = subprocess.run([coopt, "run", "budget=smoke", "device=cuda", f"hydra.run.dir={run_dir}"],
+                          capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    assert "no CUDA device is visible" in proc.stderr and "Traceback" not in proc.stderr
+    assert not run_dir.exists()
+
+
+def test_a_component_device_is_a_config_key_of_every_tensor_owning_component():
+    from coopt_core.config import compose_run_config
+
+    cfg = compose_run_config(["+space=hopper", "trainer.device=cpu", "distribution.device=cpu"])
+    assert cfg.device == "auto" and cfg.trainer.device == "cpu" and cfg.distribution.device == "cpu"
+    cfg = compose_run_config(["+space=beacon_grid", "algorithm.device=cpu"])
+    assert cfg.algorithm.device == "cpu" and cfg.distribution.device is None

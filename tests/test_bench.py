@@ -49,7 +49,7 @@ def tiny(cli):
     return cli, cli.cwd / "tiny.yaml", out, res
 
 
-def test_a_suite_runs_resumes_and_refuses_unequal_budgets(tiny) -> None:
+def test_a_suite_runs_skips_resumes_filters_and_refuses_unequal_budgets(tiny) -> None:
     cli, suite, out, _ = tiny
     runs = {out / "pendulum_arm" / m / f"seed{s}" for m in ("coopt", "default_design") for s in (0, 1)}
     assert _run_dirs(out) == runs
@@ -91,6 +91,24 @@ def test_a_suite_runs_resumes_and_refuses_unequal_budgets(tiny) -> None:
     assert all(after[r][0] == before[r][0] for r in runs - {killed})
     assert (killed / "eval_seed1000_episodes2.json").exists()
 
+    # --only keeps some runs; --dry-run lists them with their state; a launcher on the command line
+    # runs the new ones.
+    missing = out / "pendulum_arm" / "default_design" / "seed1"
+    shutil.rmtree(missing)
+    args = ["bench", str(suite), "--out", str(out), "--only", "method=default*", "hydra/launcher=basic"]
+    res = cli(*args, "--dry-run")
+    assert res.returncode == 0, res.stderr[-3000:]
+    lines = [x for x in res.stdout.splitlines() if x.startswith("[")]
+    assert len(lines) == 2 and lines[0].startswith("[finished] coopt run") and lines[1].startswith("[new]"), lines
+    assert "+algorithm=fixed_design" in lines[1] and "seed=1" in lines[1] and "hydra/launcher=basic" in lines[1]
+    assert not missing.exists()
+    res = cli(*args)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert (missing / "summary.json").exists() and (missing / "eval_seed1000_episodes2.json").exists()
+    assert "BasicLauncher" in (out / ".multirun" / "pendulum_arm" / "default_design" / "multirun.yaml").read_text()
+    res = cli("bench", str(suite), "--out", str(out), "--dry-run", "--only", "method=nothing")
+    assert res.returncode == 2 and "keeps none of the suite's runs" in res.stderr
+
     # Unequal budgets are refused (exit 2), with the leaderboard written and flagged.
     summary = out / "pendulum_arm" / "default_design" / "seed0" / "summary.json"
     data = json.loads(summary.read_text())
@@ -100,19 +118,6 @@ def test_a_suite_runs_resumes_and_refuses_unequal_budgets(tiny) -> None:
     assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr[-3000:]
     assert "did not use the same budget" in res.stderr and "default_design seed 0" in res.stderr
     assert "Unequal budgets" in (out / "leaderboard.md").read_text()
-
-
-def test_only_and_dry_run_list_the_runs_and_their_state(tiny) -> None:
-    cli, suite, out, _ = tiny
-    shutil.rmtree(out / "pendulum_arm" / "default_design" / "seed1")
-    res = cli("bench", str(suite), "--out", str(out), "--dry-run", "--only", "method=default*")
-    assert res.returncode == 0, res.stderr[-3000:]
-    lines = [x for x in res.stdout.splitlines() if x.startswith("[")]
-    assert len(lines) == 2 and lines[0].startswith("[finished] coopt run") and lines[1].startswith("[new]"), lines
-    assert "+algorithm=fixed_design" in lines[1] and "seed=1" in lines[1]
-    assert not (out / "pendulum_arm" / "default_design" / "seed1").exists()
-    res = cli("bench", str(suite), "--out", str(out), "--dry-run", "--only", "method=nothing")
-    assert res.returncode == 2 and "keeps none of the suite's runs" in res.stderr
 
 
 BAD_SUITES = {
@@ -154,7 +159,7 @@ def test_an_unknown_suite_name_is_a_user_error(capsys) -> None:
     assert "Did you mean 'smoke'?" in capsys.readouterr().err
 
 
-def test_the_built_in_suites_are_valid_and_not_config_groups() -> None:
+def test_the_built_in_suites_are_valid() -> None:
     from coopt_core.bench.runs import plan_runs
     from coopt_core.bench.suite import builtin_suites, load_suite
     from coopt_core.registry import get_registry
@@ -172,7 +177,6 @@ def test_the_built_in_suites_are_valid_and_not_config_groups() -> None:
     assert thesis.seeds_of("coopt") == (0, 1, 2) and thesis.seeds_of("cmaes") == (0,)
 
 
-@pytest.mark.skipif(shutil.which("nproc") is None, reason="needs coreutils")
 def test_the_smoke_suite_runs_on_the_hopper(cli) -> None:
     """The CI part of the smoke suite: every applicable algorithm on the Hopper at budget=smoke
     (the whole suite: docs/bench.md)."""

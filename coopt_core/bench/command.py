@@ -40,7 +40,7 @@ def parser() -> argparse.ArgumentParser:
 
 def cmd_bench(args: list[str]) -> int:
     """``coopt bench``: run (or continue) a suite, then write its leaderboard."""
-    ns = parser().parse_args(args)
+    ns = parser().parse_intermixed_args(args)
     registry = get_registry()
     registry.warn_broken()
     from coopt_core import hydra_support

@@ -3,9 +3,10 @@
 ``OUT/<space>/<method>/seed<N>`` holds each run. A directory with ``summary.json`` is finished and
 skipped; one that holds an unfinished run (:func:`~coopt_core.runner.holds_run`) is continued as
 ``coopt resume`` does; the others are new. The new seeds of one (space, method) are one Hydra multirun
-(``coopt run -m ... seed=0,1,2``), so any Hydra launcher runs them (``hydra/launcher=...`` on the
-command line); its ``multirun.yaml`` goes to ``OUT/.multirun/<space>/<method>/``. Each finished run is
-then evaluated on fresh episodes (``coopt eval RUN --seed S --episodes N``) unless its file exists.
+(``coopt run -m ... seed=0,1,2``; methods that are bare algorithms share one, :func:`sweeps`), so any
+Hydra launcher runs them (``hydra/launcher=...`` on the command line); its ``multirun.yaml`` goes to
+``OUT/.multirun/<space>/``. Each finished run is then evaluated on fresh episodes
+(``coopt eval RUN --seed S --episodes N``) unless its file exists.
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ class RunSpec:
         run_dir: Its directory.
         evaluation: Its fresh-episode evaluation, or None.
         equal_budget: Whether its budget must equal its space's other methods'.
+        algorithm: Its algorithm (``+algorithm=...`` of ``overrides``).
     """
 
     space: str
@@ -49,6 +51,7 @@ class RunSpec:
     run_dir: Path
     evaluation: Evaluation | None
     equal_budget: bool = True
+    algorithm: str = ""
 
     @property
     def state(self) -> str:
@@ -116,7 +119,7 @@ def plan_runs(suite: Suite, out: Path, only: list[dict[str, str]] | None = None,
             overrides = (*entry.run_overrides(), *suite.overrides, *method.run_overrides(), *space_extra, *extra)
             for seed in suite.seeds_of(name):
                 runs.append(RunSpec(entry.key, name, seed, tuple(overrides), out / entry.key / name / f"seed{seed}",
-                                    entry.evaluation, method.equal_budget))
+                                    entry.evaluation, method.equal_budget, method.algorithm))
     if only:
         runs = [r for r in runs if any(_matches(r, terms) for terms in only)]
         if not runs:
@@ -148,17 +151,42 @@ def _groups(runs: list[RunSpec]) -> dict[tuple[str, str], list[RunSpec]]:
     return groups
 
 
-def multirun_args(group: list[RunSpec], out: Path) -> list[str]:
-    """The ``coopt run -m`` arguments of one (space, method)'s runs (all of one group).
+def sweeps(runs: list[RunSpec]) -> list[list[RunSpec]]:
+    """The new runs as multiruns: one per (space, method) and its new seeds, except that the methods of a
+    space that are named after their algorithm and have the same other overrides and the same new seeds
+    are one multirun over ``+algorithm=a,b,...``, which the launcher runs side by side."""
+    batches: dict[tuple[object, ...], list[RunSpec]] = {}
+    new = [r for r in runs if r.state == "new"]
+    for (space, method), group in _groups(new).items():
+        first = group[0]
+        seeds = tuple(r.seed for r in group)
+        if method == first.algorithm:
+            rest = tuple(o for o in first.overrides if o != f"+algorithm={first.algorithm}")
+            key: tuple[object, ...] = ("algorithms", space, rest, seeds)
+        else:
+            key = ("method", space, method, seeds)
+        batches.setdefault(key, []).extend(group)
+    return list(batches.values())
+
+
+def multirun_args(batch: list[RunSpec], out: Path) -> list[str]:
+    """The ``coopt run -m`` arguments of one batch of :func:`sweeps`.
 
     ``hydra.sweep.subdir`` is each run's absolute directory, so the runs land in their stable
-    directories while the sweep's own record goes to ``OUT/.multirun/<space>/<method>``.
+    directories while the sweep's own record goes to ``OUT/.multirun/<space>/<method>`` (``algorithms``
+    for a sweep over several).
     """
-    first = group[0]
-    sweep = Path(out).absolute() / MULTIRUN_DIR / first.space / first.method
-    subdir = first.run_dir.parent / "seed${seed}"
-    return ["-m", *first.overrides, "seed=" + ",".join(str(r.seed) for r in group), f"hydra.sweep.dir={sweep}",
-            f"hydra.sweep.subdir={subdir}"]
+    first = batch[0]
+    algorithms = list(dict.fromkeys(r.algorithm for r in batch))
+    seeds = ",".join(str(s) for s in dict.fromkeys(r.seed for r in batch))
+    sweep = Path(out).absolute() / MULTIRUN_DIR / first.space
+    if len(algorithms) == 1 and len({r.method for r in batch}) == 1:
+        overrides, sweep, subdir = list(first.overrides), sweep / first.method, first.run_dir.parent / "seed${seed}"
+    else:
+        overrides = [f"+algorithm={','.join(algorithms)}" if o == f"+algorithm={first.algorithm}" else o
+                     for o in first.overrides]
+        sweep, subdir = sweep / "algorithms", first.run_dir.parent.parent / "${algorithm.name}" / "seed${seed}"
+    return ["-m", *overrides, f"seed={seeds}", f"hydra.sweep.dir={sweep}", f"hydra.sweep.subdir={subdir}"]
 
 
 def run_suite(runs: list[RunSpec], out: Path, log: TextIO | None = None) -> tuple[list[str], list[str]]:
@@ -189,12 +217,10 @@ def run_suite(runs: list[RunSpec], out: Path, log: TextIO | None = None) -> tupl
             _stop_on_interrupt(code)
             if code != 0:
                 failures.append(f"{run.run_dir}: 'coopt resume' exited with {code}")
-    for (space, method), group in _groups(runs).items():
-        new = [r for r in group if r.state == "new"]
-        if not new:
-            continue
-        print(f"[bench] {space}/{method}: {len(new)} new run(s), seeds {[r.seed for r in new]}", file=stream,
-              flush=True)
+    for new in sweeps(runs):
+        methods = ",".join(dict.fromkeys(r.method for r in new))
+        print(f"[bench] {new[0].space}/{methods}: {len(new)} new run(s), seeds "
+              f"{sorted({r.seed for r in new})}", file=stream, flush=True)
         code = cli.cmd_run(multirun_args(new, out))
         _stop_on_interrupt(code)
         failures += [f"{r.run_dir}: the run did not finish (see {r.run_dir / 'coopt.log'})"
@@ -236,4 +262,4 @@ def evaluate(run: RunSpec, evaluation: Evaluation) -> str | None:
     return None
 
 
-__all__ = ["RunSpec", "check_runs", "evaluate", "multirun_args", "parse_filters", "plan_runs", "run_suite"]
+__all__ = ["RunSpec", "check_runs", "evaluate", "multirun_args", "parse_filters", "plan_runs", "run_suite", "sweeps"]

@@ -178,6 +178,8 @@ def suite_path(name_or_path: str) -> Path:
     builtin = builtin_suites()
     if name_or_path in builtin:
         return builtin[name_or_path]
+    if path.suffix in (".yaml", ".yml") or len(path.parts) > 1:
+        raise ConfigError(f"The suite file '{path}' does not exist. Built-in suites: {', '.join(builtin)}.")
     raise unknown_name("benchmark suite", name_or_path, builtin,
                        "Give a built-in suite's name or the path of a suite file (docs/bench.md).")
 

@@ -33,8 +33,13 @@ MAP1 = Path(__file__).resolve().parents[2].parent / "shared" / "maps" / "map1.tx
 
 def machine(device: torch.device) -> dict[str, object]:
     """What the numbers were measured on."""
+    cpu = platform.processor() or platform.machine()
+    info = Path("/proc/cpuinfo")
+    if info.is_file():
+        cpu = next((line.split(":", 1)[1].strip() for line in info.read_text().splitlines()
+                    if line.startswith("model name")), cpu)
     out: dict[str, object] = {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "cores": os.cpu_count(),
-                              "cpu": platform.processor() or platform.machine(), "torch": torch.__version__,
+                              "cpu": cpu, "torch": torch.__version__,
                               "load_average": [round(x, 2) for x in os.getloadavg()]}
     if device.type == "cuda":
         out["gpu"] = torch.cuda.get_device_name(device)

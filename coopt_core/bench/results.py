@@ -152,9 +152,11 @@ def _num(value: float, digits: int = 4) -> str:
     return "" if value is None or not math.isfinite(value) else f"{value:.{digits}g}"
 
 
-def _pm(stats: tuple[float, float]) -> str:
+def _pm(stats: tuple[float, float], n: int) -> str:
     mean, std = stats
-    return "" if not math.isfinite(mean) else f"{mean:.4g} ± {std:.2g}"
+    if not math.isfinite(mean):
+        return ""
+    return f"{mean:.4g}" if n == 1 else f"{mean:.4g} ± {std:.2g}"
 
 
 def _seed_scores(row: Row, fresh: bool = False) -> str:
@@ -197,8 +199,10 @@ def write_results(suite: Suite, runs: list[RunSpec], out: Path, tolerance: float
                "| fresh, every seed | budget used | wall s/run | CPU s/run |",
                "|---:|---|---|---:|---:|---|---:|---|---|---:|---:|"]
         for i, row in enumerate(space_rows, 1):
-            md.append(f"| {i} | {row.method} | {row.algorithm} | {len(row.runs)}/{row.planned} | {_pm(row.score)} | "
-                      f"{_seed_scores(row)} | {_pm(row.fresh)} | {_seed_scores(row, True) if evaluation else ''} | "
+            fresh_runs = sum(r.fresh is not None for r in row.runs)
+            md.append(f"| {i} | {row.method} | {row.algorithm} | {len(row.runs)}/{row.planned} | "
+                      f"{_pm(row.score, len(row.runs))} | {_seed_scores(row)} | {_pm(row.fresh, fresh_runs)} | "
+                      f"{_seed_scores(row, True) if evaluation else ''} | "
                       f"{_budget(row)} | {_num(row.mean_of('wall_time_s'))} | {_num(row.mean_of('cpu_time_s'))} |")
             leaderboard.append({
                 "space": space, "rank": i, "ranked_by": by, "method": row.method, "algorithm": row.algorithm,

@@ -31,15 +31,17 @@ Resetting with reset noise lifts a robot whose limbs were swung into the ground 
 Snapshots (:class:`~coopt_robot.batch.SnapshotShard`): a robot's snapshot is its base pose and
 velocity and every movable joint's position and velocity as PyBullet reports them (restored with
 ``resetBasePositionAndOrientation``, ``resetBaseVelocity`` and ``resetJointState``), with the joint
-state its next spring and damping torques start from. A restored robot steps on to within rounding,
-not bit for bit: PyBullet keeps a base's angular velocity in the base frame and reports it in the
-world frame, so it comes back rotated twice (an error of about 1e-16 that grows as chaotic
-dynamics do; ``plugins/pybullet/tests/test_snapshots.py`` measures it). Bit-exact restores would
-need the whole world's ``saveBullet`` file, which only fits a batch cut into the same shards.
+state its next spring and damping torques start from; the shard's snapshot is the world's
+``saveBullet`` file. Restored into a batch cut into the same shards, the world file puts back what
+the API does not hand over (the base orientation's last bit, the contact solver's state) and
+the robots step on bit for bit; cut otherwise, they continue from their own states to within
+rounding (``plugins/pybullet/tests/test_snapshots.py`` measures both).
 """
 
 from __future__ import annotations
 
+import os
+import tempfile
 from typing import Any, ClassVar
 
 import numpy as np
@@ -50,6 +52,7 @@ from coopt_robot.locomotion import LocomotionTask, RobotState
 from coopt_robot.terrain import Terrain
 
 from coopt_core.batch import restore_array, snapshot_part
+from coopt_core.errors import ConfigError
 from coopt_pybullet.build import (
     EXPLICIT_DAMPING_LIMIT,
     LANE,
@@ -315,6 +318,23 @@ class PybulletShard(SnapshotShard):
         p.resetBaseVelocity(b.body, base[7:10].tolist(), base[10:13].tolist(), physicsClientId=c)
         for j, (q, qd) in zip(joints, js):
             p.resetJointState(b.body, j, float(q), float(qd), physicsClientId=c)
+
+    def snapshot_shard(self) -> dict[str, Any] | None:
+        with tempfile.TemporaryDirectory(prefix="coopt-pybullet-") as tmp:
+            path = os.path.join(tmp, "world.bullet")
+            p.saveBullet(path, physicsClientId=self.client)
+            return {"world": np.fromfile(path, dtype=np.uint8)}
+
+    def restore_shard(self, state: dict[str, Any]) -> None:
+        world = snapshot_part(state, "world", np.ndarray, "a PyBullet shard")
+        with tempfile.TemporaryDirectory(prefix="coopt-pybullet-") as tmp:
+            path = os.path.join(tmp, "world.bullet")
+            np.asarray(world, dtype=np.uint8).tofile(path)
+            try:
+                p.restoreState(fileName=path, physicsClientId=self.client)
+            except p.error as exc:
+                raise ConfigError(f"The snapshot of a PyBullet shard holds a world that does not restore: "
+                                  f"{exc}") from None
 
     def render(self, i: int, width: int, height: int) -> np.ndarray:
         from coopt_pybullet.render import Viewer

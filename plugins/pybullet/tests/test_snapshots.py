@@ -1,4 +1,4 @@
-"""Batch snapshots of the ``pybullet`` simulator: a restored batch steps on to within rounding."""
+"""Batch snapshots of the ``pybullet`` simulator: bit for bit into the same cut, to within rounding into another."""
 
 from __future__ import annotations
 
@@ -17,7 +17,8 @@ def named(obj, name):
 
 
 @pytest.mark.parametrize("space_class", [HopperSpace, AntSpace])
-@pytest.mark.parametrize(("before", "after"), [(1, 1), (1, 2)], ids=["same_cut", "other_cut"])
+@pytest.mark.parametrize(("before", "after"), [(1, 1), (2, 2), (1, 2)], ids=["same_cut", "same_cut_process",
+                                                                          "other_cut"])
 def test_a_restored_batch_continues_the_episodes(tmp_path, space_class, before, after) -> None:
     space = named(space_class(), space_class.__name__.lower())
     designs = space.sample(3, np.random.default_rng(3))
@@ -48,6 +49,8 @@ def test_a_restored_batch_continues_the_episodes(tmp_path, space_class, before, 
         np.testing.assert_array_equal(g.terminated | g.truncated, e.terminated | e.truncated)
         assert [(x.index, x.length) for x in g.episodes] == [(x.index, x.length) for x in e.episodes]
     assert sum(len(e.episodes) for e in expected) >= 3  # every episode ended after the snapshot
-    if space_class is HopperSpace and before == after:  # no free base: no rotated velocity, bit for bit
-        for g, e in zip(got, expected):
-            np.testing.assert_array_equal(g.obs, e.obs)
+    if before == after:  # the world's file restores what the engine's API does not hand over
+        for t, (g, e) in enumerate(zip(got, expected)):
+            for name in ("obs", "reward", "terminated", "truncated", "final_obs"):
+                np.testing.assert_array_equal(getattr(g, name), getattr(e, name), err_msg=f"{name} at step {t}")
+            assert [(x.index, x.ret, x.length) for x in g.episodes] == [(x.index, x.ret, x.length) for x in e.episodes]

@@ -3,7 +3,8 @@
 A batch of an engine whose shard is a :class:`SnapshotShard` snapshots
 (:meth:`~coopt_core.batch.DesignBatchEnv.snapshot`): each robot's engine state, with the task's
 bookkeeping of its episode (step count, potential, starting height, reset-noise generator) and the
-last state it read.
+last state it read; an engine may add the state of the whole shard, which restores into a batch
+cut into the same shards.
 """
 
 from __future__ import annotations
@@ -46,6 +47,18 @@ class SnapshotShard(RigidShard):
         Raises:
             ConfigError: Where the state does not fit the robot.
         """
+
+    def snapshot_shard(self) -> dict[str, Any] | None:
+        """State of the whole shard besides its robots' (an engine's solver caches), or None (the default).
+
+        It restores only into a shard of the same robots cut the same way (:meth:`restore_shard`,
+        after :meth:`restore_robot` of each robot); a shard cut otherwise continues from its robots'
+        states alone.
+        """
+        return None
+
+    def restore_shard(self, state: dict[str, Any]) -> None:
+        """Inverse of :meth:`snapshot_shard` (ConfigError where the state does not fit)."""
 
 
 _RUNNER_ARRAYS = ("h0", "potential", "steps", "last_terms")
@@ -95,7 +108,10 @@ class RigidWorker(BatchWorker):
         if not isinstance(shard, SnapshotShard):
             return None
         state = {f.name: getattr(runner.state, f.name) for f in fields(runner.state) if f.name != "checked"}
-        return [{"engine_name": shard.engine, "robot": shard.snapshot_robot(i),
+        cut = np.array([self.offset, len(runner.robots)])  # which shard the robot was in
+        whole = shard.snapshot_shard()
+        return [{"engine_name": shard.engine, "robot": shard.snapshot_robot(i), "cut": cut,
+                 **({"shard": whole} if i == 0 and whole is not None else {}),
                  "rng": runner.rngs[i].bit_generator.state,
                  **{name: getattr(runner, name)[i : i + 1].copy() for name in _RUNNER_ARRAYS},
                  "state": {name: arr[i : i + 1].copy() for name, arr in state.items()}}
@@ -123,6 +139,10 @@ class RigidWorker(BatchWorker):
                 raise ConfigError(f"The snapshot of {what} holds a reset-noise state that does not fit: "
                                   f"{exc}") from None
             shard.restore_robot(i, snapshot_part(snap, "robot", dict, what))
+        cut = [self.offset, len(runner.robots)]
+        same_cut = all(np.array_equal(snapshot_part(snap, "cut", np.ndarray, "a robot"), cut) for snap in snapshots)
+        if same_cut and snapshots and "shard" in snapshots[0]:
+            shard.restore_shard(snapshot_part(snapshots[0], "shard", dict, f"a shard of the {shard.engine} engine"))
 
     def close(self) -> None:
         self.runner.shard.close()

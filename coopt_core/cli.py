@@ -420,9 +420,10 @@ def cmd_list(args: list[str]) -> int:
     """``coopt list``: every registered component, its plugin and a description."""
     argparse.ArgumentParser(prog="coopt list", description="List registered components.").parse_args(args)
     registry = get_registry()
-    for group in GROUP_ORDER:
+    sections = [(f"{COMPONENT_LABELS[group]}s (+{group}=NAME):", group) for group in GROUP_ORDER]
+    for title, group in [*sections, ("run loggers (loggers=[NAME,...]):", "logger")]:
         table = registry.components[group]
-        print(f"{COMPONENT_LABELS[group]}s (+{group}=NAME):")
+        print(title)
         if not table:
             print("  (none installed)")
         width = max((len(n) for n in table), default=0)

@@ -38,6 +38,13 @@ class TrainResult:
     episodes: list[EpisodeRecord] = field(default_factory=list)
     metrics: dict[str, float] = field(default_factory=dict)
 
+    def episode_counts(self) -> dict[str, int]:
+        """``{"episodes": n, "unstable_episodes": k}`` of the finished episodes, for the run's record (the
+        run's summary gives the unstable share from them); empty for a trainer that reports no episodes."""
+        if not self.episodes:
+            return {}
+        return {"episodes": len(self.episodes), "unstable_episodes": sum(e.unstable for e in self.episodes)}
+
 
 class ControllerTrainer(abc.ABC):
     """Trains one design-conditioned controller on batches of designs.

@@ -78,3 +78,14 @@ def test_warnings_from_threads_are_counted_by_kind_and_counted_on_stderr_where_n
         report_engine_warning("Engine", "kind C", f"said where nothing collects, {i}")
     assert capsys.readouterr().err.splitlines() == ["Engine warning: said where nothing collects, 0", *[
         f"Engine warning 'kind C': {n:,} times so far in process {os.getpid()}" for n in (10, 100, 1000)]]
+
+
+def test_train_results_count_their_unstable_episodes_for_every_algorithm():
+    import numpy as np
+
+    from coopt_core.batch import EpisodeRecord
+    from coopt_core.trainer import TrainResult
+
+    result = TrainResult(np.zeros(2), 10, [EpisodeRecord(0, 1.0, 5), EpisodeRecord(1, 0.0, 3, unstable=True)])
+    assert result.episode_counts() == {"episodes": 2, "unstable_episodes": 1}
+    assert TrainResult(np.zeros(1), 10).episode_counts() == {}  # a trainer that reports no episodes

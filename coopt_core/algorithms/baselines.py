@@ -62,7 +62,7 @@ class FixedDesign(Algorithm):
         res = self.trainer.train([self.design] * self.envs, self.steps_per_iter)
         self.env_steps += res.env_steps
         returns = np.asarray(res.design_returns, dtype=np.float64)
-        out: dict[str, Any] = {"env_steps": self.env_steps, **res.metrics}
+        out: dict[str, Any] = {"env_steps": self.env_steps, **res.episode_counts(), **res.metrics}
         if np.isfinite(returns).any():
             self.last_return = float(np.nanmean(returns))
             out["return_mean"] = self.last_return

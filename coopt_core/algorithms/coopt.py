@@ -101,7 +101,8 @@ class CoOptimization(Algorithm):
         self.env_steps += result.env_steps
         returns = np.asarray(result.design_returns, dtype=np.float64)
         finite = np.isfinite(returns)
-        metrics: dict[str, Any] = {"phase": phase, "env_steps": self.env_steps, **result.metrics}
+        metrics: dict[str, Any] = {"phase": phase, "env_steps": self.env_steps, **result.episode_counts(),
+                                   **result.metrics}
         if finite.any():
             metrics.update(return_mean=float(returns[finite].mean()), return_max=float(returns[finite].max()))
         metrics["sampled_returns"] = [float(r) if math.isfinite(r) else None for r in returns]

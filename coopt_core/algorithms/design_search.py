@@ -111,7 +111,8 @@ class SequentialDesignSearch(Algorithm):
         res = self.trainer.train([design] * self.envs, steps)
         self.env_steps += res.env_steps
         self.design_steps += res.env_steps
-        out: dict[str, Any] = {"env_steps": self.env_steps, "design_index": len(self.history), **res.metrics}
+        out: dict[str, Any] = {"env_steps": self.env_steps, "design_index": len(self.history),
+                               **res.episode_counts(), **res.metrics}
         rets = np.asarray(res.design_returns, dtype=np.float64)
         if np.isfinite(rets).any():
             out["return_mean"] = float(np.nanmean(rets))

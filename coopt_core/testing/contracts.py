@@ -220,16 +220,19 @@ class PluginContract:
     plugin_name: str = ""
 
     def test_plugin_loads_and_configs_compose(self) -> None:
-        from coopt_core.hookspecs import component_hooks
+        from coopt_core.hookspecs import all_component_hooks, component_hooks
         from coopt_core.registry import Registry
 
         reg = Registry()
         broken = [b for b in reg.broken if b.name == self.plugin_name]
         assert not broken, broken[0].reason
-        mine = [(t, n) for t in component_hooks() for n, c in reg.components[t].items() if c.plugin == self.plugin_name]
+        mine = [(t, n) for t in all_component_hooks() for n, c in reg.components[t].items()
+                if c.plugin == self.plugin_name]
         assert mine, f"plugin '{self.plugin_name}' registers no component"
         from coopt_core.config import compose_component
 
         for ctype, name in mine:
+            if ctype not in component_hooks():
+                continue  # a run-level component (a logger) has no config file
             node = compose_component(reg, ctype, name)
             assert node.name == name, f"config {ctype}/{name}.yaml must have 'name: {name}'"

@@ -96,3 +96,63 @@ def test_a_snapshot_of_other_designs_or_a_damaged_one_is_refused_in_words(proble
             batch.restore([1, 2])
     finally:
         batch.close()
+
+
+RAY_SCRIPT = """
+import numpy as np
+import ray
+from coopt_core.registry import get_registry
+import coopt_core.ray_executor as rx
+
+reg = get_registry()
+space, task = reg.create("space", "ant"), reg.create("task", "locomotion", {"max_steps": 12})
+designs = space.sample(4, np.random.default_rng(3))
+
+def batch(executor, workers):
+    return reg.create("sim", "mujoco", {"executor": executor, "workers": workers}).make_batch(space, designs, task,
+                                                                                            seed=1)
+
+rng = np.random.default_rng(0)
+b = batch("inline", 1)
+b.reset()
+for _ in range(7):
+    b.step(rng.uniform(-1, 1, (4, b.act_dim)))
+snapshot = b.snapshot()
+actions = rng.uniform(-1, 1, (10, 4, b.act_dim))
+expected = [b.step(a).obs for a in actions]
+b.close()
+rx.configure(num_cpus=0.5)
+r = batch("ray", 2)
+r.restore(snapshot)
+got = []
+for t, a in enumerate(actions):
+    if t == 4:  # a lost worker: rebuilt from the restored snapshot and the steps since
+        ray.kill(r.executor.actors[1])
+    got.append(r.step(a).obs)
+assert r.executor.rebuilt == 1
+assert all(np.array_equal(g, e) for g, e in zip(got, expected)), "a rebuilt worker left the restored episodes"
+r.close()
+rx.shutdown()
+print("ok")
+"""
+
+
+def test_a_lost_ray_worker_is_rebuilt_from_the_restored_snapshot() -> None:
+    import os
+    import shutil
+    import subprocess
+    import sys
+    import tempfile
+
+    if subprocess.run([sys.executable, "-c", "import ray"], capture_output=True).returncode != 0:
+        pytest.skip("needs Ray (pip install 'coopt-core[ray]')")
+    if shutil.which("unshare") is None or subprocess.run(["unshare", "-n", "true"], capture_output=True).returncode:
+        pytest.skip("needs a private network namespace for Ray (unshare -n, as root)")
+    ray_tmp = tempfile.mkdtemp(prefix="ray", dir="/tmp")  # short: Ray's socket paths are length-limited
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "RAY_USAGE_STATS_ENABLED": "0", "RAY_TMPDIR": ray_tmp}
+    cmd = ["unshare", "-n", "bash", "-c", f"ip link set lo up && exec {sys.executable} -c \"$0\"", RAY_SCRIPT]
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=400, env=env)
+    finally:
+        shutil.rmtree(ray_tmp, ignore_errors=True)
+    assert proc.returncode == 0 and proc.stdout.strip().endswith("ok"), proc.stdout[-3000:] + proc.stderr[-3000:]

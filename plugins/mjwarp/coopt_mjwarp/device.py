@@ -10,12 +10,12 @@ every process of a machine, and a CI job that keeps the directory, compiles each
 from __future__ import annotations
 
 import os
-from typing import Any
-
-import torch
-import warp as wp
+from typing import TYPE_CHECKING, Any
 
 from coopt_core.errors import ConfigError
+
+if TYPE_CHECKING:
+    import torch
 
 DEVICES = ("cpu", "cuda")
 """Values of ``sim.device``."""
@@ -27,6 +27,8 @@ def init_warp() -> None:
     """Initialise Warp once per process: quiet, with a stable kernel cache directory."""
     if _READY.get("init"):
         return
+    import warp as wp  # here, not at import: listing plugins does not load Warp
+
     wp.config.quiet = True
     wp.config.log_level = max(wp.config.log_level, wp.LOG_WARNING)  # no line per loaded kernel module
     cache = os.environ.get("COOPT_WARP_CACHE")
@@ -43,6 +45,8 @@ def check_device(name: str) -> str:
         ConfigError: For an unknown name, or CUDA on a machine without a CUDA device.
     """
     if name == "auto":
+        import warp as wp
+
         init_warp()
         return "cuda" if wp.is_cuda_available() else "cpu"
     if name.split(":")[0] != "cpu":
@@ -62,6 +66,8 @@ def warp_device(name: str) -> Any:
 
         raise ConfigError(f"mjwarp: unknown device '{name}' (sim.device).{did_you_mean(str(name), DEVICES)} "
                           "Valid devices: 'cpu', 'cuda' (or 'cuda:N'), 'auto'.")
+    import warp as wp
+
     init_warp()
     if base == "cuda" and not wp.is_cuda_available():
         raise ConfigError(f"mjwarp: sim.device={name} but Warp finds no CUDA device on this machine; use "
@@ -71,9 +77,14 @@ def warp_device(name: str) -> Any:
 
 def torch_device(device: Any) -> torch.device:
     """The torch device of a Warp device (``wp.to_torch`` views live there)."""
+    import torch
+    import warp as wp
+
     return torch.device(wp.device_to_torch(device))
 
 
 def view(array: Any) -> torch.Tensor:
     """A torch view of a Warp array (no copy); vector dtypes add a trailing dimension."""
+    import warp as wp
+
     return wp.to_torch(array, requires_grad=False)

@@ -14,7 +14,6 @@ from coopt_robot.spaces import robot_of
 from coopt_core.batch import BatchWorker
 from coopt_core.design_space import Design, DesignSpace
 from coopt_core.task import Task
-from coopt_mjwarp.shard import MjwarpShard
 
 
 class MjwarpSimulator(RigidSimulator):
@@ -46,6 +45,8 @@ class MjwarpSimulator(RigidSimulator):
         self.device = check_device("cpu" if device is None else str(device))
 
     def shard_factory(self) -> Callable[[], RigidShard]:
+        from coopt_mjwarp.shard import MjwarpShard  # MuJoCo Warp loads only when a model is built
+
         return functools.partial(MjwarpShard, device=self.device)
 
     def batch_executor(self, n_designs: int):  # type: ignore[no-untyped-def]

@@ -69,16 +69,6 @@ def per_world_fields(models: list[mujoco.MjModel]) -> list[str]:
             and any(not np.array_equal(getattr(first, name), getattr(m, name)) for m in models[1:])]
 
 
-def unsupported_reason(model: mujoco.MjModel) -> str | None:
-    """Why MuJoCo Warp cannot simulate ``model`` (its own message), or None when it can."""
-    try:
-        with wp.ScopedDevice("cpu"):
-            mjw.put_model(model)
-    except (NotImplementedError, ValueError) as exc:
-        return str(exc)
-    return None
-
-
 class WorldGroup:
     """``nworld`` robots of one structure in one batched ``mujoco_warp`` model and data.
 

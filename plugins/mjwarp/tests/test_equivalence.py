@@ -111,3 +111,39 @@ def test_device_task_math_equals_the_cpu_runner(robot_cases) -> None:
             resets += 1
             np.testing.assert_array_equal(dev.reset(done), cpu.reset(done))
     assert resets >= 2
+
+
+def test_incline_one_step_matches_mujoco(robot_cases) -> None:
+    """The 5-degree incline is a tilted plane: one step agrees as closely as on level ground."""
+    from coopt_robot.locomotion import LocomotionTask
+
+    robot = robot_cases["ant"][0]
+    task = LocomotionTask(terrain="incline")
+    ref = LocomotionRunner(MujocoShard(), [robot], task, seed=[5])
+    ours = LocomotionRunner(MjwarpShard("cpu"), [robot], task, seed=[5])
+    np.testing.assert_allclose(ours.reset(), ref.reset(), atol=1e-6)
+    for a in _actions(int(ref.n_act[0]), steps=60):
+        _copy_state(ref.shard, ours.shard)
+        np.testing.assert_allclose(ours.step(a)[0], ref.step(a)[0], atol=1e-3)
+    assert ref.state.torso_pos[0, 2] > 0.2  # standing on the slope, not through it
+
+
+@pytest.mark.parametrize("terrain", ["gaps", "walls"])
+def test_height_fields_and_the_height_scan_on_the_device(terrain, robot_cases) -> None:
+    """Gaps and walls are MuJoCo height fields in MuJoCo Warp too; the device's height scan equals the CPU one."""
+    from coopt_grammar.task import NlimbLocomotionTask
+
+    robot = robot_cases["hexapod"][0]
+    task = NlimbLocomotionTask(terrain=terrain, terrain_params={"seed": 2})
+    assert task.height_scan
+    cpu = LocomotionRunner(MjwarpShard("cpu"), [robot, robot], task, seed=[1, 2])
+    dev = DeviceLocomotion(MjwarpShard("cpu"), [robot, robot], task, seed=[1, 2])
+    np.testing.assert_allclose(dev.reset(), cpu.reset(), atol=1e-6)
+    first = 8 + 2 * int(dev.n_act[0]) + int(dev.n_feet[0])
+    scan = slice(first, first + dev.n_scan)
+    for a in _actions(int(cpu.n_act[0]), steps=30):
+        a = np.repeat(a, 2, axis=0)
+        obs, obs_cpu = dev.step(a)[0], cpu.step(a)[0]
+        np.testing.assert_allclose(obs[:, scan], obs_cpu[:, scan], atol=1e-6)
+        assert np.isfinite(obs).all()
+    assert np.ptp(obs[:, scan]) > 0.0

@@ -1,0 +1,111 @@
+"""The ``mjwarp`` simulator: grouping by structure, per-world fields, the registry, the CLI end to end."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from coopt_mjwarp.locomotion import DeviceLocomotion
+from coopt_mjwarp.shard import MjwarpShard
+from coopt_mjwarp.worlds import per_world_fields
+from coopt_roboschool.spaces import AntSpace, HopperSpace
+from coopt_robot.locomotion import LocomotionTask
+
+from coopt_core.errors import ConfigError
+from coopt_core.testing import EpisodicSimulatorContract, PluginContract
+
+
+class TestContractHopper(EpisodicSimulatorContract):
+    def make_simulator(self):
+        from coopt_mjwarp.simulator import MjwarpSimulator
+
+        return MjwarpSimulator(device="cpu")
+
+    def make_space(self):
+        space = HopperSpace()
+        space.name = "hopper"
+        return space
+
+    def make_task(self):
+        task = LocomotionTask()
+        task.name = "locomotion"
+        return task
+
+
+class TestPlugin(PluginContract):
+    plugin_name = "mjwarp"
+
+
+def test_designs_group_by_structure_and_differ_per_world() -> None:
+    hop, ant = HopperSpace(), AntSpace()
+    rng = np.random.default_rng(0)
+    hops = [hop.to_robot(d) for d in hop.sample(2, rng)]
+    ants = [ant.to_robot(d) for d in ant.sample(2, rng)]
+    robots = [hops[0], ants[0], hops[1], ants[1]]
+    task = LocomotionTask(max_steps=50)
+    mixed = DeviceLocomotion(MjwarpShard("cpu"), robots, task, seed=[1, 2, 3, 4])
+    groups = mixed.shard.groups
+    assert sorted(g.rows for g in groups) == [[0, 2], [1, 3]]
+    for g in groups:  # derived by comparing the compiled models: what a design changes, and only that
+        assert {"body_pos", "body_mass", "body_inertia", "geom_size"} <= set(g.fields)
+        models = [c.model for c in g.compiled]
+        assert g.fields == per_world_fields(models)
+        for name in g.fields:
+            np.testing.assert_allclose(getattr(g.model, name).numpy().reshape(len(models), -1),
+                                       np.stack([getattr(m, name) for m in models]).reshape(len(models), -1),
+                                       rtol=1e-6, atol=1e-6)
+    assert per_world_fields([g.compiled[0].model]) == []
+    # each group steps as it would alone
+    alone = DeviceLocomotion(MjwarpShard("cpu"), [hops[0], hops[1]], task, seed=[1, 3])
+    obs, obs_alone = mixed.reset(), alone.reset()
+    np.testing.assert_array_equal(obs[[0, 2], : obs_alone.shape[1]], obs_alone)
+    actions = np.random.default_rng(1).uniform(-1, 1, (5, 4, mixed.jmask.shape[1]))
+    for a in actions:
+        obs, reward, *_ = mixed.step(a)
+        obs_alone, reward_alone, *_ = alone.step(a[[0, 2]])
+    np.testing.assert_allclose(obs[[0, 2], : obs_alone.shape[1]], obs_alone, atol=1e-6)
+    np.testing.assert_allclose(reward[[0, 2]], reward_alone, atol=1e-6)
+    # a design of a new structure starts a new group
+    mixed.set_robots([hops[0], ants[0], hops[1]])
+    assert sorted(g.rows for g in mixed.shard.groups) == [[0, 2], [1]]
+
+
+def test_registered_and_bad_device_is_a_config_error() -> None:
+    from coopt_core.registry import Registry
+
+    reg = Registry()
+    sim = reg.create("sim", "mjwarp")
+    assert sim.accepts == ("articulated",) and sim.device == "cpu"
+    with pytest.raises(ConfigError, match="Did you mean 'cuda'"):
+        reg.create("sim", "mjwarp", {"device": "cudaa"})
+
+
+def _coopt(tmp_path: Path, *args: str) -> dict:
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "MUJOCO_GL": os.environ.get("MUJOCO_GL", "osmesa")}
+    coopt = str(Path(sys.executable).with_name("coopt"))
+    cmd = [coopt, "run", *args, "+sim=mjwarp", "budget=smoke", "progress=false", "threads=1",
+           "algorithm.total_steps=128", "algorithm.steps_per_iter=128", "algorithm.designs_per_iter=4",
+           "algorithm.eval_episodes=1", "trainer.n_steps=32", "task.max_steps=32"]
+    proc = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    run_dir = next(p.parent for p in tmp_path.glob("runs/*/*/summary.json"))
+    summary = json.loads((run_dir / "summary.json").read_text())
+    rows = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
+    assert rows and all(np.isfinite(r["return_mean"]) for r in rows)
+    assert (run_dir / "designs" / "best" / "robot.xml").exists()
+    return summary
+
+
+def test_coopt_run_hopper_smoke(tmp_path: Path) -> None:
+    summary = _coopt(tmp_path, "+space=hopper")
+    assert summary["sim"] == "mjwarp"
+
+
+def test_coopt_run_hexapod_grammar_smoke(tmp_path: Path) -> None:
+    summary = _coopt(tmp_path, "+space=hexapod_grammar")
+    assert summary["sim"] == "mjwarp" and summary["controller"] == "morphology_transformer"

@@ -17,7 +17,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from coopt_core.errors import ConfigError, InvalidDesignError, shown
+from coopt_core.errors import ConfigError, InvalidDesignError, did_you_mean, shown
 
 Design = Any
 """A design produced by a :class:`DesignSpace`; its type is the space's business."""
@@ -239,6 +239,12 @@ class BoxDesignSpace(DesignSpace):
 
     def _from_json(self, data: Any) -> Design:
         if isinstance(data, dict):
+            unknown = [str(k) for k in data if k not in self.names]
+            if unknown:
+                raise InvalidDesignError(
+                    f"'{self.name}' designs have no parameter '{unknown[0]}'.{did_you_mean(unknown[0], self.names)} "
+                    f"Its parameters: {', '.join(self.names)}."
+                )
             missing = [n for n in self.names if n not in data]
             if missing:
                 raise InvalidDesignError(f"'{self.name}' design is missing parameters {missing}.")

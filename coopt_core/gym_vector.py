@@ -6,8 +6,8 @@ vectorization_mode="vector_entry_point", designs=[...])`` steps the simulator's 
 different designs (its engine workers, shards and executors) through gymnasium's vector API.
 
 The helpers below are shared by those entry points: the keyword check (a misspelt keyword is a
-:class:`~coopt_core.errors.ConfigError` with "Did you mean ...?"), the check of a design given as
-a dict, and the episode length. An id's episode length is gymnasium's ``max_episode_steps``: the
+:class:`~coopt_core.errors.ConfigError` with "Did you mean ...?"; a misspelt key of a design dict is
+the design space's own error) and the episode length. An id's episode length is gymnasium's ``max_episode_steps``: the
 entry point builds its task without a limit of its own (:data:`NO_LIMIT`) and gymnasium's
 ``TimeLimit`` (``gym.make``) or the batch's task (``gym.make_vec``) ends the episode.
 """
@@ -24,7 +24,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from coopt_core.batch import DesignBatchEnv
-from coopt_core.design_space import Design, DesignSpace
+from coopt_core.design_space import Design
 from coopt_core.errors import ConfigError, did_you_mean
 
 NO_LIMIT = 2**31 - 1
@@ -218,24 +218,6 @@ def check_keywords(env_id: str, given: Iterable[str], own: Sequence[str], task: 
             raise ConfigError(
                 f"{env_id} has no keyword '{key}'.{did_you_mean(key, valid)} Its keywords: {', '.join(own)}; "
                 f"and the parameters of task '{task}': {task_list}."
-            )
-
-
-def check_design_keys(env_id: str, space: DesignSpace, data: Mapping[str, Any]) -> None:
-    """Refuse a key of a design dict that the space's JSON form of a design does not have.
-
-    Raises:
-        ConfigError: Naming the first unknown key, the closest valid one and the valid ones.
-    """
-    template = space.to_json(space.default())
-    if not isinstance(template, Mapping):
-        return
-    valid = [str(k) for k in template]
-    for key in data:
-        if str(key) not in valid:
-            raise ConfigError(
-                f"{env_id}: the design has no key '{key}'.{did_you_mean(str(key), valid)} A '{space.name}' design "
-                f"dict has the keys {', '.join(valid)}."
             )
 
 

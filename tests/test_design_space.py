@@ -45,3 +45,15 @@ def test_json_names_parameters_and_missing_is_error():
 def test_sample_rejects_zero():
     with pytest.raises(InvalidDesignError):
         make_box().sample(0, np.random.default_rng(0))
+
+
+def test_a_misspelt_parameter_of_a_design_dict_is_named():
+    import pytest
+
+    from coopt_core.design_space import BoxDesignSpace
+    from coopt_core.errors import InvalidDesignError
+
+    space = BoxDesignSpace(["length", "radius"], [0.0, 0.0], [1.0, 1.0])
+    with pytest.raises(InvalidDesignError, match="no parameter 'lenght'. Did you mean 'length'"):
+        space.from_json({"lenght": 0.5, "radius": 0.5})
+    assert space.from_json({"length": 0.5, "radius": 0.25}).tolist() == [0.5, 0.25]

@@ -121,6 +121,10 @@ def to_json(grammar: Grammar, design: Derivation) -> dict[str, Any]:
 def from_json(grammar: Grammar, data: Any) -> Derivation:
     """Inverse of :func:`to_json`; accepts the bare list of rule names as well."""
     if isinstance(data, dict):
+        unknown = [str(k) for k in data if k not in ("grammar", "rules")]
+        if unknown:
+            raise InvalidDesignError(f"A grammar design's JSON has the keys 'grammar' and 'rules'; got '{unknown[0]}'."
+                                     f"{did_you_mean(unknown[0], ('grammar', 'rules'))}")
         if data.get("grammar", grammar.name) != grammar.name:
             raise InvalidDesignError(
                 f"This design belongs to grammar '{data.get('grammar')}', not '{grammar.name}'."

@@ -79,20 +79,16 @@ def design_for(env_id: str, space: Any, design: Any) -> Any:
     """A design of ``space`` from the ``design=`` keyword (see the module docstring).
 
     Raises:
-        ConfigError: For a negative index or a design dict with an unknown key.
-        InvalidDesignError: For a derivation the grammar does not generate.
+        ConfigError: For a negative index.
+        InvalidDesignError: For a derivation the grammar does not generate, or a design dict with an unknown key.
     """
     from coopt_core.errors import ConfigError
-    from coopt_core.gym_vector import check_design_keys
-
     if design is None:
         return space.default()
     if isinstance(design, (int, np.integer)) and not isinstance(design, bool):
         if design < 0:
             raise ConfigError(f"{env_id}: design={design}: a sample index is an int >= 0.")
         return space.sample(1, np.random.default_rng([SAMPLE_SEED, int(design)]))[0]
-    if isinstance(design, dict):
-        check_design_keys(env_id, space, design)
     if isinstance(design, (dict, list, tuple)):
         return space.from_json(list(design) if isinstance(design, tuple) else design)
     return design
@@ -125,7 +121,7 @@ def make_env(sim: str, design: Any = None, grammar: str = "hexapod", terrain: st
             env nor the task takes ("Did you mean ...?"), ``max_steps`` (use ``max_episode_steps``),
             a design dict with an unknown key.
         UnknownComponentError: For an unknown terrain or grammar, or a simulator that is not installed.
-        InvalidDesignError: For a derivation the grammar does not generate.
+        InvalidDesignError: For a derivation the grammar does not generate, or a design dict with an unknown key.
     """
     from coopt_core.errors import ConfigError
     from coopt_core.gym_vector import NO_LIMIT

@@ -46,7 +46,7 @@ def test_design_forms() -> None:
     ({"grammer": "hexapod"}, ConfigError, "Did you mean 'grammar'?"),
     ({"terrain": "gap"}, UnknownComponentError, "Did you mean 'gaps'?"),
     ({"grammar": "hexapd"}, GrammarError, "Did you mean 'hexapod'?"),
-    ({"design": {"grammar": "hexapod", "rulez": []}}, ConfigError, "no key 'rulez'. Did you mean 'rules'?"),
+    ({"design": {"grammar": "hexapod", "rulez": []}}, InvalidDesignError, "got 'rulez'. Did you mean 'rules'?"),
     ({"design": -1}, ConfigError, "sample index"),
     ({"design": ["hexapod", "small_body"]}, InvalidDesignError, "hexapod"),
     ({"max_steps": 10}, ConfigError, "max_episode_steps"),

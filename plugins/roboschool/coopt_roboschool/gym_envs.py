@@ -51,12 +51,9 @@ def _components(env_id: str, space: str, sim: str, sim_params: dict[str, Any], t
 
 
 def _design(env_id: str, sp: Any, design: Any) -> Any:
-    from coopt_core.gym_vector import check_design_keys
-
     if design is None:
         return sp.default()
     if isinstance(design, dict):
-        check_design_keys(env_id, sp, design)
         return sp.from_json(design)
     return design
 

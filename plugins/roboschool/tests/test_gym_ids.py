@@ -11,7 +11,7 @@ from coopt_roboschool.spaces import HopperSpace
 from coopt_robot.batch import RESET_SEED_STRIDE
 from gymnasium.utils.env_checker import check_env
 
-from coopt_core.errors import ConfigError
+from coopt_core.errors import ConfigError, CooptError
 from coopt_core.gym_vector import NO_LIMIT, DesignBatchVectorEnv
 
 
@@ -74,12 +74,12 @@ def test_one_time_limit_ends_episodes_at_max_episode_steps() -> None:
     ({"terain": "incline"}, "no keyword 'terain'. Did you mean 'terrain'?"),
     ({"desing": None}, "no keyword 'desing'. Did you mean 'design'?"),
     ({"design": {**HopperSpace().to_json(HopperSpace().default()), "torso_lenght": 0.5}},
-     "no key 'torso_lenght'. Did you mean 'torso_length'?"),
+     "no parameter 'torso_lenght'. Did you mean 'torso_length'?"),
 ])
 def test_misspelt_keywords_are_named(kwargs, match) -> None:
-    with pytest.raises(ConfigError, match=match):
+    with pytest.raises(CooptError, match=match):
         gym.make("coopt/Hopper-mujoco-v0", **kwargs)
-    with pytest.raises(ConfigError, match=match):
+    with pytest.raises(CooptError, match=match):
         gym.make_vec("coopt/Hopper-mujoco-v0", vectorization_mode="vector_entry_point", **kwargs)
 
 

@@ -94,7 +94,7 @@ class DesignDistribution(torch.nn.Module, abc.ABC):
         """
         if len(designs) != len(returns) or not len(designs):
             raise ValueError("update needs one return per design and at least one design")
-        r = torch.as_tensor(np.asarray(returns, dtype=np.float32))
+        r = torch.as_tensor(np.asarray(returns, dtype=np.float32), device=self.baseline.device)
         if self.baseline_decay > 0:
             if not bool(self.baseline_ready):
                 self.baseline.fill_(float(r.mean()))

@@ -171,7 +171,7 @@ class Run:
         if self.cfg.get("ray") is not None:  # where sim.executor=ray runs (nothing starts until a batch asks)
             ray_executor.configure(**OmegaConf.to_container(self.cfg.ray, resolve=True))  # type: ignore[arg-type]
         ctx = build_context(self.cfg, self.run_dir, self.registry)
-        algo = self.registry.create_from_config("algorithm", self.cfg.algorithm)
+        algo = ctx.make("algorithm")  # like every component: one that takes a device inherits the run's
         algo.setup(ctx)
         return ctx, algo
 

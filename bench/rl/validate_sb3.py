@@ -10,7 +10,7 @@ wall time spent in the PPO update.
     OMP_NUM_THREADS=1 python bench/rl/validate_sb3.py --env Hopper-v5 --steps 100000 --seeds 0 --impl both
     OMP_NUM_THREADS=1 python bench/rl/validate_sb3.py --env coopt/Hopper-mujoco-v0 --import coopt_roboschool
 
-Needs ``pip install stable-baselines3`` (bench only; not a dependency of coopt-rl).
+Needs the root ``bench`` extra: ``pip install -e '.[bench]'``.
 """
 
 from __future__ import annotations

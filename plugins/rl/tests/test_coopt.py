@@ -38,7 +38,6 @@ def test_smoke_coopt_moves_the_gmm_toward_the_optimum(tmp_path):
 
 @pytest.mark.parametrize("name,extra", [("cmaes", {"sigma0": 0.3, "popsize": 4}), ("bayesopt", {"startup_trials": 3})])
 def test_design_search_baselines_improve_on_the_default_and_resume_exactly(tmp_path, name, extra):
-    pytest.importorskip({"cmaes": "cma", "bayesopt": "optuna"}[name])  # the `baselines` extra
     cfg = {"trainer": {**SMALL_PPO, "epochs": 1}}
     alg_cfg = {"name": name, "total_steps": 10 * 160, "num_designs": 10, "steps_per_iter": 160, "envs": 4,
                "eval_episodes": 2, **extra}

@@ -89,12 +89,10 @@ def toy_run(algorithm: dict[str, Any]) -> DictConfig:
 
 
 class ToyAlgorithmContract(AlgorithmContract):
-    module = ""
 
     @pytest.fixture(scope="class")
     @classmethod
     def registry(cls) -> Registry:
-        pytest.importorskip(cls.module)  # the `baselines` extra
         import coopt_rl.plugin
 
         return Registry(plugins=[coopt_rl.plugin, ToyPlugin()], load_entry_points=False)
@@ -106,7 +104,6 @@ SEARCH = {"total_steps": 4 * 80, "num_designs": 4, "steps_per_iter": 80, "envs":
 
 
 class TestCMAES(ToyAlgorithmContract):
-    module = "cma"
     timing_metrics = TestPPOTrainer.timing_metrics
 
     def make_config(self, registry: Registry, tmp_dir: Path) -> DictConfig:
@@ -114,7 +111,6 @@ class TestCMAES(ToyAlgorithmContract):
 
 
 class TestBayesOpt(ToyAlgorithmContract):
-    module = "optuna"
     timing_metrics = TestPPOTrainer.timing_metrics
 
     def make_config(self, registry: Registry, tmp_dir: Path) -> DictConfig:

@@ -7,6 +7,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from coopt_core.batch import SnapshotEnv, restore_array, snapshot_part
 from coopt_soft_fem.fem.model import ModelBase
 
 N_HISTORY = 4
@@ -29,7 +30,7 @@ class PressureMap:
         return np.maximum(0.0, self.offset + self.slope * np.asarray(real, dtype=float))
 
 
-class CrawlerEnv(gym.Env):
+class CrawlerEnv(SnapshotEnv, gym.Env):
     """One crawler design on the floor.
 
     Action: target pressures of the 3 regulators in kPa (0 to ``p_max``), held for one control
@@ -37,7 +38,9 @@ class CrawlerEnv(gym.Env):
     pressure is mapped to the simulator by :class:`PressureMap`. Observation: the last 4 actions,
     scaled to [-1, 1] (the policy adds the design encoding: 32 + 12 = 44 inputs). Reward: forward
     distance of the disk centre during the period, in cm. An unstable step ends the episode with
-    ``info["unstable"] = True`` and reward 0.
+    ``info["unstable"] = True`` and reward 0. Its batches snapshot (a
+    :class:`~coopt_core.batch.SnapshotEnv`: regulator pressures, action history and the model's
+    :meth:`~coopt_soft_fem.fem.model.ModelBase.get_state`), so a restored batch steps on bit for bit.
 
     Args:
         model: A full or reduced model of the design.
@@ -72,6 +75,22 @@ class CrawlerEnv(gym.Env):
         self.history = np.zeros((N_HISTORY, self.n_reg))
         self.t = 0
         self.trace: list[np.ndarray] = []
+
+    def snapshot_state(self) -> dict[str, Any]:
+        return {"pressure": self.pressure.copy(), "history": self.history.copy(), "t": self.t,
+                "trace": [p.copy() for p in self.trace], "model": self.model.get_state()}
+
+    def restore_state(self, state: dict[str, Any]) -> None:
+        what = f"a {type(self).__name__} ({type(self.model).__name__})"
+        pressure, history = np.empty_like(self.pressure), np.empty_like(self.history)
+        restore_array(pressure, snapshot_part(state, "pressure", np.ndarray, what), what)
+        restore_array(history, snapshot_part(state, "history", np.ndarray, what), what)
+        trace = [np.empty(self.n_reg) for _ in snapshot_part(state, "trace", list, what)]
+        for out, p in zip(trace, state["trace"]):
+            restore_array(out, p, what)
+        t = int(snapshot_part(state, "t", int, what))
+        self.model.set_state(snapshot_part(state, "model", dict, what))
+        self.pressure, self.history, self.t, self.trace = pressure, history, t, trace
 
     def _obs(self) -> np.ndarray:
         return (self.history / self.p_max * 2.0 - 1.0).astype(np.float32).ravel()

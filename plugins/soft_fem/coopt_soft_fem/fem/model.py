@@ -15,10 +15,13 @@ unstable: near a buckling configuration of the pressurised legs the pressure tan
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
+from coopt_core.batch import restore_array, snapshot_part
 from coopt_soft_fem.fem.contact import (
     NormalContact,
     friction_coefficient,
@@ -43,6 +46,19 @@ def factorize(matrix):
     bench/soft_fem/diagnose.py cost), and the factorization is ~90% of a full-order step.
     """
     return splu(matrix, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1, options={"SymmetricMode": True})
+
+
+def restored_array(state: dict[str, Any], key: str, shape: tuple[int, ...], what: str) -> np.ndarray:
+    """A fresh copy of the array ``state[key]`` of a model's :meth:`~ModelBase.get_state`, checked to
+    have ``shape`` (its own dtype kept).
+
+    Raises:
+        ConfigError: Naming ``what``, where the entry is missing, no array or of another shape.
+    """
+    value = snapshot_part(state, key, np.ndarray, what)
+    out = np.empty(shape, dtype=value.dtype)
+    restore_array(out, value, what)
+    return out
 
 
 class ModelBase:
@@ -75,6 +91,28 @@ class ModelBase:
         self.time += self.scene.params.dt
         return True
 
+    def get_state(self) -> dict[str, Any]:
+        """Everything the next steps depend on (numbers, strings and copies of arrays).
+
+        :meth:`set_state` on a model of the same scene continues from it bit for bit (batch
+        snapshots of :class:`~coopt_soft_fem.env.CrawlerEnv` hold it).
+        """
+        return {"time": self.time, "unstable": self.unstable, "reason": self.reason, **self._get_state()}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Inverse of :meth:`get_state`, on a model of the same scene.
+
+        Raises:
+            ConfigError: Where ``state`` lacks an entry or holds arrays of other shapes (a state of
+                another design or of the other model kind).
+        """
+        what = f"a {type(self).__name__}"
+        time = float(snapshot_part(state, "time", (int, float), what))
+        unstable = bool(snapshot_part(state, "unstable", bool, what))
+        reason = snapshot_part(state, "reason", str, what)
+        self._set_state(state, what)
+        self.time, self.unstable, self.reason = time, unstable, reason
+
     def positions(self) -> np.ndarray:
         """World positions of every node, parts concatenated, ``(N, 3)``."""
         raise NotImplementedError
@@ -89,6 +127,14 @@ class ModelBase:
         return self.part_positions(part).mean(axis=0)
 
     def _step(self, p: np.ndarray) -> tuple[bool, str]:
+        raise NotImplementedError
+
+    def _get_state(self) -> dict[str, Any]:
+        """The model kind's part of :meth:`get_state`."""
+        raise NotImplementedError
+
+    def _set_state(self, state: dict[str, Any], what: str) -> None:
+        """Take the model kind's part of :meth:`set_state` (``what`` names the model in errors)."""
         raise NotImplementedError
 
 
@@ -212,6 +258,13 @@ class FullModel(ModelBase):
 
     def positions(self) -> np.ndarray:
         return self.x
+
+    def _get_state(self) -> dict[str, Any]:
+        return {"x": self.x.copy(), "v": self.v.copy()}
+
+    def _set_state(self, state: dict[str, Any], what: str) -> None:
+        x = restored_array(state, "x", self.rest.shape, what)
+        self.x, self.v = x, restored_array(state, "v", self.rest.shape, what)
 
     def forces(self, x: np.ndarray, v: np.ndarray, p: np.ndarray) -> np.ndarray:
         """Total force on every node ``(N, 3)`` (elastic, gravity, pressure, contact, ties; no damping)."""

@@ -32,13 +32,16 @@ are not, live in their own module.)
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import scipy.linalg as sla
 
+from coopt_core.batch import snapshot_part
 from coopt_core.errors import ConfigError, did_you_mean
 from coopt_soft_fem.fem.contact import friction_schedule, newton_friction
 from coopt_soft_fem.fem.elements import element_data
-from coopt_soft_fem.fem.model import ModelBase
+from coopt_soft_fem.fem.model import ModelBase, restored_array
 from coopt_soft_fem.fem.pressure import pressure_forces, pressure_jacobian_blocks
 from coopt_soft_fem.fem.reduced_kernels import (
     LARGE_BLOCK_MODES,
@@ -488,6 +491,27 @@ class ReducedModel(ModelBase):
         self._steps = 0
         for grp in self.groups:
             grp.kel = grp.kpu = None
+
+    def _get_state(self) -> dict[str, Any]:
+        # the cached tangents too: they are recomputed only every tangent_every steps
+        copy = lambda k: None if k is None else k.copy()  # noqa: E731
+        return {"q": self.q.copy(), "qd": self.qd.copy(), "steps": self._steps,
+                "tangents": [{"kel": copy(grp.kel), "kpu": copy(grp.kpu)} for grp in self.groups]}
+
+    def _set_state(self, state: dict[str, Any], what: str) -> None:
+        q = restored_array(state, "q", (self.size,), what)
+        qd = restored_array(state, "qd", (self.size,), what)
+        steps = int(snapshot_part(state, "steps", int, what))
+        tangents = snapshot_part(state, "tangents", list, what)
+        if len(tangents) != len(self.groups):
+            raise ConfigError(f"The snapshot of {what} holds the tangents of {len(tangents)} groups of parts; this "
+                              f"model has {len(self.groups)} (a snapshot of another design).")
+        cached = [{key: None if snapshot_part(tan, key, (np.ndarray, type(None)), what) is None
+                   else restored_array(tan, key, (grp.G, grp.m, grp.m), what) for key in ("kel", "kpu")}
+                  for grp, tan in zip(self.groups, tangents)]
+        self.q, self.qd, self._steps = q, qd, steps
+        for grp, tan in zip(self.groups, cached):
+            grp.kel, grp.kpu = tan["kel"], tan["kpu"]
 
     def positions(self) -> np.ndarray:
         return np.vstack([self.part_positions(i) for i in range(len(self.scene.parts))])

@@ -13,6 +13,7 @@ Run directory layout::
     tb/                TensorBoard event files (the default run logger, ``loggers=[tensorboard]``)
     mlflow_run.json    the MLflow run of ``loggers=[mlflow]``, continued by a resume
     eval*.json         ``coopt eval`` results, each with the progress of the checkpoint it evaluated
+    report.html        written by ``coopt report``: the run on one self-contained page (coopt_core.report_html)
 
 A directory that already holds a run (:func:`holds_run`) is never started over unless the config
 says ``overwrite: true``; the run-level settings are checked (:func:`check_run_settings`) before

@@ -112,7 +112,7 @@ def main() -> None:
             rows.append({"robot": robot, "designs": args.designs, "engine": name, "device": args.device,
                          "env_steps_per_s": rate})
             print(f"{robot:7s} {args.designs:5d} designs  {name:14s} {rate:10.0f} env steps/s")
-        print(f"{robot:7s} first mjwarp batch incl. build and kernels: {first:.1f} s")
+        print(f"{robot:7s} mjwarp batch wall time (build, kernels, warm-up and timed steps): {first:.1f} s")
     if args.out:
         meta = {"date": datetime.now(timezone.utc).isoformat(timespec="seconds"), "machine": platform.platform(),
                 "processor": platform.processor(), "args": vars(args)}

@@ -11,8 +11,10 @@ group starts a new one.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
+from collections.abc import Iterator
 from functools import cache
 from typing import Any
 
@@ -121,9 +123,26 @@ class WorldGroup:
         """Number of robots."""
         return len(self.compiled)
 
+    @contextlib.contextmanager
+    def _warp(self) -> Iterator[None]:
+        """Run Warp work on the group's device, ordered after torch's pending work and before torch's next.
+
+        Torch (the task math, action copies) and Warp use different CUDA streams; each waits for
+        the other where they meet. On the CPU both run in order anyway.
+        """
+        with wp.ScopedDevice(self.device):
+            if not self.device.is_cuda:
+                yield
+                return
+            torch_stream = wp.stream_from_torch(torch.cuda.current_stream(self.torch_device))
+            warp_stream = wp.get_stream(self.device)
+            warp_stream.wait_stream(torch_stream)
+            yield
+            torch_stream.wait_stream(warp_stream)
+
     def step(self) -> None:
         """``frame_skip`` physics steps of every world (one CUDA graph launch on CUDA)."""
-        with wp.ScopedDevice(self.device):
+        with self._warp():
             if self._graph is not None:
                 wp.capture_launch(self._graph)
                 return
@@ -145,9 +164,10 @@ class WorldGroup:
         mask = torch.zeros(self.nworld, dtype=torch.bool, device=self.torch_device)
         mask[local] = True
         keep = self.sens.clone()
-        with wp.ScopedDevice(self.device):
+        with self._warp():
             mjw.reset_data(self.model, self.data, reset=wp.from_torch(mask))
-            self.qpos[local] = qpos.to(self.qpos.dtype)
+        self.qpos[local] = qpos.to(self.qpos.dtype)
+        with self._warp():
             mjw.forward(self.model, self.data)
         # forward recomputed every world's sensors; the others keep the values their last step left
         self.sens[~mask] = keep[~mask]

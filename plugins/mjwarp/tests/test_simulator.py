@@ -85,27 +85,42 @@ def test_registered_and_bad_device_is_a_config_error() -> None:
         reg.create("sim", "mjwarp", {"device": "cudaa"})
 
 
-def _coopt(tmp_path: Path, *args: str) -> dict:
+def test_coopt_run_hopper_and_hexapod_grammar_smoke(tmp_path: Path) -> None:
+    """``coopt run +space=... +sim=mjwarp budget=smoke``, shortened, end to end: training, evaluation,
+    exports and the video; both runs at once (two processes), the second loading the first's kernels
+    where they share them."""
     env = {**os.environ, "OMP_NUM_THREADS": "1", "MUJOCO_GL": os.environ.get("MUJOCO_GL", "osmesa")}
     coopt = str(Path(sys.executable).with_name("coopt"))
-    cmd = [coopt, "run", *args, "+sim=mjwarp", "budget=smoke", "progress=false", "threads=1",
-           "algorithm.total_steps=128", "algorithm.steps_per_iter=128", "algorithm.designs_per_iter=4",
-           "algorithm.eval_episodes=1", "trainer.n_steps=32", "task.max_steps=32"]
-    proc = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-    run_dir = next(p.parent for p in tmp_path.glob("runs/*/*/summary.json"))
-    summary = json.loads((run_dir / "summary.json").read_text())
-    rows = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
-    assert rows and all(np.isfinite(r["return_mean"]) for r in rows)
-    assert (run_dir / "designs" / "best" / "robot.xml").exists()
-    return summary
+    short = ["+sim=mjwarp", "budget=smoke", "progress=false", "threads=1", "algorithm.total_steps=128",
+             "algorithm.steps_per_iter=128", "algorithm.designs_per_iter=3", "algorithm.eval_episodes=1",
+             "trainer.n_steps=32", "task.max_steps=32"]
+    procs = {}
+    for space in ("hopper", "hexapod_grammar"):
+        (tmp_path / space).mkdir()
+        procs[space] = subprocess.Popen([coopt, "run", f"+space={space}", *short], cwd=tmp_path / space, env=env,
+                                        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    for space, proc in procs.items():
+        out, _ = proc.communicate(timeout=400)
+        assert proc.returncode == 0, out[-3000:]
+        run_dir = next(p.parent for p in (tmp_path / space).glob("runs/*/*/summary.json"))
+        summary = json.loads((run_dir / "summary.json").read_text())
+        assert summary["sim"] == "mjwarp" and summary["space"] == space
+        rows = [json.loads(line) for line in (run_dir / "metrics.jsonl").read_text().splitlines()]
+        assert rows and all(np.isfinite(r["return_mean"]) for r in rows)
+        assert (run_dir / "designs" / "best" / "robot.xml").exists()
+        assert (run_dir / "designs" / "best.mp4").stat().st_size > 0
+        if space == "hexapod_grammar":
+            assert summary["controller"] == "morphology_transformer"
 
 
-def test_coopt_run_hopper_smoke(tmp_path: Path) -> None:
-    summary = _coopt(tmp_path, "+space=hopper")
-    assert summary["sim"] == "mjwarp"
+def test_a_scene_mujoco_warp_cannot_simulate_is_a_config_error() -> None:
+    import mujoco
+    from coopt_mjwarp.device import warp_device
+    from coopt_mjwarp.worlds import WorldGroup
+    from coopt_mujoco.compile import compile_robot
 
-
-def test_coopt_run_hexapod_grammar_smoke(tmp_path: Path) -> None:
-    summary = _coopt(tmp_path, "+space=hexapod_grammar")
-    assert summary["sim"] == "mjwarp" and summary["controller"] == "morphology_transformer"
+    c = compile_robot(HopperSpace().to_robot(HopperSpace().default()))
+    c.model.opt.integrator = mujoco.mjtIntegrator.mjINT_DISCRETE  # noslip with it: not in MuJoCo Warp
+    c.model.opt.noslip_iterations = 1
+    with pytest.raises(ConfigError, match=r"MuJoCo Warp cannot simulate robot 'hopper'.*noslip.*\+sim=mujoco"):
+        WorldGroup([c], [0], warp_device("cpu"), 4)

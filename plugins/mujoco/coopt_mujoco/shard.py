@@ -7,7 +7,7 @@ threads step disjoint robots in parallel (this thread is one of them). After ste
 state and sensor values are copied into one flat buffer (:mod:`coopt_mujoco.layout`), from which
 the whole shard is read with a few vectorised numpy calls.
 
-Snapshots (:class:`~coopt_robot.batch.SnapshotShard`): a robot's snapshot is its ``MjData``'s
+Snapshots (:meth:`~coopt_robot.locomotion.RigidShard.snapshot_robot`): a robot's snapshot is its ``MjData``'s
 integration state (``mjSTATE_INTEGRATION``: time, positions, velocities, actuator and plugin
 states, controls, applied forces, solver warm start and the rest that ``mj_step`` reads), its slots
 of the flat buffer and its warning counters, so a restored robot steps on bit for bit.
@@ -21,9 +21,8 @@ from typing import Any, ClassVar
 
 import mujoco
 import numpy as np
-from coopt_robot.batch import SnapshotShard
 from coopt_robot.description import RobotDescription
-from coopt_robot.locomotion import LocomotionTask, RobotState
+from coopt_robot.locomotion import LocomotionTask, RigidShard, RobotState
 from coopt_robot.mjcf import PhysicsOptions
 from coopt_robot.terrain import Terrain
 
@@ -46,7 +45,7 @@ def _on_mujoco_warning(text: str) -> None:
     report_engine_warning("MuJoCo", _DETAILS.split(text, maxsplit=1)[0].rstrip("."), text)
 
 
-class MujocoShard(SnapshotShard):
+class MujocoShard(RigidShard):
     """``k`` robots, one ``MjModel``/``MjData`` each (designs may differ arbitrarily).
 
     Args:

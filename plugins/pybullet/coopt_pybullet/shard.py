@@ -28,7 +28,7 @@ Python cost per sub-step. Joint armature: see :func:`coopt_pybullet.build.link_m
 
 Resetting with reset noise lifts a robot whose limbs were swung into the ground clear of it.
 
-Snapshots (:class:`~coopt_robot.batch.SnapshotShard`): a robot's snapshot is its base pose and
+Snapshots (:meth:`~coopt_robot.locomotion.RigidShard.snapshot_robot`): a robot's snapshot is its base pose and
 velocity and every movable joint's position and velocity as PyBullet reports them (restored with
 ``resetBasePositionAndOrientation``, ``resetBaseVelocity`` and ``resetJointState``), with the joint
 state its next spring and damping torques start from; the shard's snapshot is the world's
@@ -46,9 +46,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 import pybullet as p
-from coopt_robot.batch import SnapshotShard
 from coopt_robot.description import RobotDescription
-from coopt_robot.locomotion import LocomotionTask, RobotState
+from coopt_robot.locomotion import LocomotionTask, RigidShard, RobotState
 from coopt_robot.terrain import Terrain
 
 from coopt_core.batch import restore_array, snapshot_part
@@ -89,7 +88,7 @@ def _same_body(a: RobotDescription, b: RobotDescription) -> bool:
         return False
 
 
-class PybulletShard(SnapshotShard):
+class PybulletShard(RigidShard):
     """``k`` robots in one PyBullet DIRECT client.
 
     Args:

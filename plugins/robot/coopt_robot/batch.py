@@ -1,6 +1,7 @@
 """The rigid engines' shard of a batch: a :class:`~coopt_core.batch.BatchWorker` over a :class:`RigidShard`.
 
-A batch of an engine whose shard is a :class:`SnapshotShard` snapshots
+A batch of an engine whose shard hands over its robots' states
+(:meth:`~coopt_robot.locomotion.RigidShard.snapshot_robot`) snapshots
 (:meth:`~coopt_core.batch.DesignBatchEnv.snapshot`): each robot's engine state, with the task's
 bookkeeping of its episode (step count, potential, starting height, reset-noise generator) and the
 last state it read; an engine may add the state of the whole shard, which restores into a batch
@@ -9,10 +10,9 @@ cut into the same shards.
 
 from __future__ import annotations
 
-import abc
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 
@@ -24,41 +24,6 @@ from coopt_robot.terrain import Terrain
 
 RESET_SEED_STRIDE = 7919
 """Design ``i`` of a batch reset with seed ``s`` draws its reset noise from ``s + RESET_SEED_STRIDE * i``."""
-
-
-class SnapshotShard(RigidShard):
-    """A :class:`RigidShard` that hands over each robot's engine state and takes it back (the optional
-    capability that makes its batches snapshot).
-
-    Attributes:
-        engine: Name of the engine, recorded in the snapshots (a snapshot restores only into its engine).
-    """
-
-    engine: ClassVar[str] = ""
-
-    @abc.abstractmethod
-    def snapshot_robot(self, i: int) -> dict[str, Any]:
-        """Everything robot ``i``'s next steps and reads depend on (numpy arrays and numbers, copies)."""
-
-    @abc.abstractmethod
-    def restore_robot(self, i: int, state: dict[str, Any]) -> None:
-        """Inverse of :meth:`snapshot_robot`, on a shard built for the same robots.
-
-        Raises:
-            ConfigError: Where the state does not fit the robot.
-        """
-
-    def snapshot_shard(self) -> dict[str, Any] | None:
-        """State of the whole shard besides its robots' (an engine's solver caches), or None (the default).
-
-        It restores only into a shard of the same robots cut the same way (:meth:`restore_shard`,
-        after :meth:`restore_robot` of each robot); a shard cut otherwise continues from its robots'
-        states alone.
-        """
-        return None
-
-    def restore_shard(self, state: dict[str, Any]) -> None:
-        """Inverse of :meth:`snapshot_shard` (ConfigError where the state does not fit)."""
 
 
 _RUNNER_ARRAYS = ("h0", "potential", "steps", "last_terms")
@@ -105,12 +70,13 @@ class RigidWorker(BatchWorker):
 
     def _snapshot(self) -> list[Any] | None:
         shard, runner = self.runner.shard, self.runner
-        if not isinstance(shard, SnapshotShard):
+        robots = [shard.snapshot_robot(i) for i in range(len(runner.robots))]
+        if any(robot is None for robot in robots):
             return None
         state = {f.name: getattr(runner.state, f.name) for f in fields(runner.state) if f.name != "checked"}
         cut = np.array([self.offset, len(runner.robots)])  # which shard the robot was in
         whole = shard.snapshot_shard()
-        return [{"engine_name": shard.engine, "robot": shard.snapshot_robot(i), "cut": cut,
+        return [{"engine_name": shard.engine, "robot": robots[i], "cut": cut,
                  **({"shard": whole} if i == 0 and whole is not None else {}),
                  "rng": runner.rngs[i].bit_generator.state,
                  **{name: getattr(runner, name)[i : i + 1].copy() for name in _RUNNER_ARRAYS},
@@ -119,8 +85,6 @@ class RigidWorker(BatchWorker):
 
     def _restore(self, snapshots: list[Any]) -> None:
         shard, runner = self.runner.shard, self.runner
-        if not isinstance(shard, SnapshotShard):
-            raise ConfigError(f"The {type(shard).__name__} engine takes no snapshots: this batch cannot restore one.")
         state = {f.name: getattr(runner.state, f.name) for f in fields(runner.state) if f.name != "checked"}
         for i, snap in enumerate(snapshots):
             what = f"robot {self.offset + i} ({shard.engine})"

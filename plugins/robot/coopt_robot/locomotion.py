@@ -24,7 +24,7 @@ from __future__ import annotations
 import abc
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -239,9 +239,17 @@ class RigidShard(abc.ABC):
     """``k`` robots simulated by one engine instance in one process (the engine-specific part).
 
     Engines implement building, resetting, stepping and reading; :class:`LocomotionRunner` does the rest.
+    An engine whose robots can hand over their state overrides :meth:`snapshot_robot` and
+    :meth:`restore_robot` (the optional capability that makes its batches snapshot, see
+    :class:`coopt_robot.batch.RigidWorker`), and may add the state of the whole shard
+    (:meth:`snapshot_shard`).
+
+    Attributes:
+        engine: Name of the engine, recorded in snapshots (a snapshot restores only into its engine).
     """
 
     robots: list[RobotDescription]
+    engine: ClassVar[str] = ""
 
     @abc.abstractmethod
     def build(self, robots: list[RobotDescription], terrain: Terrain, task: LocomotionTask) -> None:
@@ -265,6 +273,32 @@ class RigidShard(abc.ABC):
 
     def close(self) -> None:
         """Free engine resources."""
+
+    # -- snapshots (optional) ------------------------------------------------------------------
+    def snapshot_robot(self, i: int) -> dict[str, Any] | None:
+        """Everything robot ``i``'s next steps and reads depend on (numpy arrays and numbers, copies),
+        or None: the engine cannot snapshot (the default)."""
+        return None
+
+    def restore_robot(self, i: int, state: dict[str, Any]) -> None:
+        """Inverse of :meth:`snapshot_robot`, on a shard built for the same robots.
+
+        Raises:
+            ConfigError: Where the state does not fit the robot, or the engine takes no snapshots.
+        """
+        raise ConfigError(f"The {type(self).__name__} engine takes no snapshots: it cannot restore one.")
+
+    def snapshot_shard(self) -> dict[str, Any] | None:
+        """State of the whole shard besides its robots' (an engine's solver caches), or None (the default).
+
+        It restores only into a shard of the same robots cut the same way (:meth:`restore_shard`,
+        after :meth:`restore_robot` of each robot); a shard cut otherwise continues from its robots'
+        states alone.
+        """
+        return None
+
+    def restore_shard(self, state: dict[str, Any]) -> None:
+        """Inverse of :meth:`snapshot_shard` (ConfigError where the state does not fit)."""
 
 
 class LocomotionRunner:

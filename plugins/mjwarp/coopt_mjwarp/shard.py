@@ -109,11 +109,6 @@ class MjwarpShard(RigidShard):
             self._renderers.pop(key).close()
         self.gather()
 
-    @property
-    def bytes_per_step(self) -> int:
-        """Bytes crossing between host and device per control step of :meth:`step` with device actions: none."""
-        return 0
-
     # -- resetting -----------------------------------------------------------------------------
     def set_state(self, i: int, root_pos: np.ndarray, q: np.ndarray) -> None:
         self.set_states(np.array([i]), np.asarray(root_pos, dtype=np.float64)[None],

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 import torch
 
+from coopt_core.checkpoint import load_tensors, save_tensors
 from coopt_core.design_space import DesignSpace
 from coopt_core.distribution import DesignDistribution
 from coopt_core.errors import CooptError, InvalidDesignError
@@ -72,7 +74,8 @@ class DesignSpaceContract:
 
 
 class EpisodicSimulatorContract:
-    """Checks an :class:`EpisodicSimulator` on a space: env checker, batches, seeding."""
+    """Checks an :class:`EpisodicSimulator` on a space: env checker, batches, seeding and, where its
+    batches snapshot (optional), that a restored batch steps on bit for bit."""
 
     def make_simulator(self) -> EpisodicSimulator:
         raise NotImplementedError
@@ -84,6 +87,8 @@ class EpisodicSimulatorContract:
         return Task()
 
     steps = 20
+    snapshot_steps = 3
+    """Steps a restored batch is compared over (after one step before the snapshot)."""
 
     @pytest.fixture
     def parts(self) -> tuple[EpisodicSimulator, DesignSpace, Task]:
@@ -128,6 +133,36 @@ class EpisodicSimulatorContract:
             assert res.obs.shape == obs.shape and np.all(np.isfinite(res.obs))
             assert np.all(np.isfinite(res.reward))
         batch.close()
+
+    def test_restored_batch_steps_on_bit_for_bit(self, parts: Any, tmp_path: Path) -> None:
+        """Where the batches snapshot (:meth:`~coopt_core.batch.DesignBatchEnv.snapshot` is not None),
+        a fresh batch restored from a checkpoint's copy of it steps as the snapshotted one did."""
+        sim, space, task = parts
+        designs = space.sample(2, np.random.default_rng(0))
+        rng = np.random.default_rng(0)
+        batch = sim.make_batch(space, designs, task, seed=0)
+        try:
+            batch.reset(seed=0)
+            batch.step(rng.uniform(-1, 1, size=(2, batch.act_dim)))
+            snapshot = batch.snapshot()
+            if snapshot is None:
+                return  # the simulator's batches take no snapshots: nothing to check
+            save_tensors(tmp_path / "snapshot.pt", snapshot)
+            actions = rng.uniform(-1, 1, size=(self.snapshot_steps, 2, batch.act_dim))
+            expected = [batch.step(a) for a in actions]
+        finally:
+            batch.close()
+        restored = sim.make_batch(space, designs, task, seed=0)
+        try:
+            restored.restore(load_tensors(tmp_path / "snapshot.pt"))
+            for t, (a, want) in enumerate(zip(actions, expected)):
+                got = restored.step(a)
+                for name in ("obs", "reward", "terminated", "truncated", "final_obs"):
+                    np.testing.assert_array_equal(getattr(got, name), getattr(want, name),
+                                                  err_msg=f"{name} at step {t} after the restore")
+                assert got.episodes == want.episodes, f"episodes at step {t} after the restore"
+        finally:
+            restored.close()
 
     def test_rejects_incompatible_space(self, parts: Any) -> None:
         from coopt_core.design_space import BoxDesignSpace

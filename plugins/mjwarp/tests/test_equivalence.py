@@ -45,8 +45,9 @@ def _copy_state(src: MujocoShard, dst: MjwarpShard) -> None:
                           ("hexapod_field", None, 0.1)])
 def test_one_step_predictions_match_along_the_mujoco_trajectory(case, obs_tol, state_tol, robot_cases) -> None:
     """On planes one step agrees to float32 solver accuracy; on height fields MuJoCo Warp makes its own
-    contacts (its height-field collision differs from MuJoCo's prism decomposition in the number and
-    placement of contact points), so velocities there agree to about 0.1 rad/s per step."""
+    contacts (more of them than MuJoCo: 10 against 6 for this hexapod at rest on the flat field), so
+    there a joint can move a few hundredths of a radian differently in a step where a foot touches
+    down; only positions are compared there, loosely."""
     robot, task = robot_cases[case]
     ref = LocomotionRunner(MujocoShard(), [robot], task, seed=[5])
     ours = LocomotionRunner(MjwarpShard("cpu"), [robot], task, seed=[5])

@@ -2,14 +2,21 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
+import torch
 from coopt_soft_fem.simulator import SoftFemSimulator
 from coopt_soft_fem.space import BASELINE, SoftCrawlerSpace
 from coopt_soft_fem.task import CrawlTask
+from omegaconf import OmegaConf
 
 from coopt_core.checkpoint import load_tensors, save_tensors
 from coopt_core.errors import ConfigError
+from coopt_core.registry import Registry
+from coopt_core.run_context import RunContext
+from coopt_core.testing import ControllerTrainerContract
 
 TINY_LEG = {"n_chambers": 1, "chamber_length": 10.0}  # same as conftest.TINY_LEG
 DESIGNS = [BASELINE, (1, 2, 0, 3, 0, 1, 0, 0)]
@@ -66,3 +73,28 @@ def test_a_snapshot_of_the_other_model_kind_is_refused(tiny_cache) -> None:
             full.restore(snapshot)
     finally:
         full.close()
+
+
+class SoftFemPPOContract(ControllerTrainerContract):
+    """ppo on the tiny crawler in two worker processes (only its resume check runs here)."""
+
+    train_steps = 2 * 3 + 2 * 2  # one 3-period episode per design, and 2 periods of the next
+    timing_metrics = ("steps_per_s", "update_frac")
+
+    def make_context(self, run_dir: Path, seed: int) -> RunContext:
+        import coopt_rl.plugin
+        import coopt_soft_fem.plugin
+
+        registry = Registry(plugins=[coopt_rl.plugin, coopt_soft_fem.plugin], load_entry_points=False)
+        cfg = OmegaConf.create({"trainer": {"name": "ppo", "n_steps": 4, "epochs": 1, "minibatches": 1},
+                                "controller": {"name": "mlp", "hidden": [8]}})
+        sim = SoftFemSimulator(leg=TINY_LEG, control_period=0.1, workers=2).with_params(tangent_every=3)
+        space, task = SoftCrawlerSpace(), CrawlTask(episode_seconds=0.3)
+        sim.name, space.name, task.name = "soft_fem", "soft_crawler", "crawl"
+        return RunContext(cfg=cfg, space=space, simulator=sim, task=task, seed=seed,
+                          np_rng=np.random.default_rng(seed), torch_gen=torch.Generator().manual_seed(seed),
+                          run_dir=run_dir, registry=registry)
+
+
+def test_ppo_on_soft_fem_resumes_its_kept_episodes_exactly(tiny_cache, tmp_path) -> None:
+    assert SoftFemPPOContract()._resumes(tmp_path, same_designs=True, check=True)

@@ -288,7 +288,10 @@ def _summary_section(summary: dict[str, Any] | None, run_dir: Path) -> str:
         items += [(f"budget used ({used.get('unit', '')})", f"{fmt(used.get('done'))} of {fmt(used.get('total'))}"),
                   ("iterations of the loop", used.get("iterations"))]
     items.append(("wall time (s)", summary.get("wall_time_s")))
-    shown = {*keys, "best_score", "score_name", "budget_used", "wall_time_s", "best_design", "versions", "exports"}
+    if summary.get("cpu_time_s") is not None:  # runs made before CPU time was recorded have none
+        items.append(("CPU time (s)", summary.get("cpu_time_s")))
+    shown = {*keys, "best_score", "score_name", "budget_used", "wall_time_s", "cpu_time_s", "best_design", "versions",
+             "exports"}
     items += [(k, v) for k, v in summary.items() if k not in shown and not isinstance(v, (dict, list))]
     items.append(("run directory", str(run_dir)))
     return "<h2>Summary</h2>" + key_value_table(items)

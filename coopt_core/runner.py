@@ -4,7 +4,7 @@ Run directory layout::
 
     config.yaml        resolved config (enough to reproduce or resume the run)
     metrics.jsonl      one record per iteration
-    summary.json       best design, score, budget used, wall time, seed, versions
+    summary.json       best design, score, budget used, wall and CPU time, seed, versions
     checkpoints/       state.pt (tensors, loaded with weights_only) + state.json (progress, RNG-free data),
                        plus kept copies at_<progress>.pt at the fractions of ``keep_checkpoints``
     designs/           best.json, top_k.json, plus simulator-native exports
@@ -124,6 +124,17 @@ def build_context(cfg: DictConfig, run_dir: Path, registry: Registry | None = No
     return RunContext(cfg, space, sim, task, seed, np.random.default_rng(seed), gen, run_dir, registry, device)
 
 
+def cpu_seconds() -> float:
+    """CPU seconds of this process (every thread) and of its child processes that have ended (a
+    sweep's jobs, finished worker processes); live worker processes count once they end."""
+    try:
+        import resource
+    except ImportError:  # not on POSIX: this process only
+        return time.process_time()
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + children.ru_utime + children.ru_stime
+
+
 def package_versions() -> dict[str, str]:
     """Versions of coopt, its plugins and main dependencies, for ``summary.json``."""
     names = ["coopt-core", *_requirements("coopt-core")]
@@ -202,7 +213,7 @@ class Run:
         engine = EngineWarnings().start()
         try:
             ctx, algo = self._build()
-            wall = 0.0
+            wall, cpu = 0.0, 0.0
             writer = MetricsWriter(self.run_dir / "metrics.jsonl")
             ckpt = self.run_dir / CHECKPOINT
             if resume and ckpt.exists():
@@ -210,6 +221,7 @@ class Run:
                 algo.load_state_dict(state["algorithm"])
                 restore_rng_state(state["rng"], ctx.np_rng, ctx.torch_gen)
                 iteration, wall = int(state["iteration"]), float(state["wall_time"])
+                cpu = float(state.get("cpu_time", 0.0))  # absent in checkpoints written before it was kept
                 checkpoint = iteration
                 writer.truncate(iteration)
             else:
@@ -221,7 +233,7 @@ class Run:
             bar = ProgressBar(algo, enabled=bool(self.cfg.get("progress", True)) and sys.stderr.isatty())
             every = int(self.cfg.get("checkpoint_every", 1))
             done_here = 0
-            start = time.perf_counter() - wall
+            start, cpu_start = time.perf_counter() - wall, cpu_seconds() - cpu
             try:
                 while not algo.finished:
                     if max_iterations is not None and done_here >= max_iterations:
@@ -238,7 +250,7 @@ class Run:
                     self._report_engine_warnings(engine, f"iteration {iteration}")
                     due_keeps = [f for f in keep if done >= f * total and not self._kept(f).exists()]
                     if iteration % every == 0 or algo.finished or due_keeps:
-                        self._checkpoint(ctx, algo, iteration, time.perf_counter() - start)
+                        self._checkpoint(ctx, algo, iteration, time.perf_counter() - start, cpu_seconds() - cpu_start)
                         checkpoint = iteration
                     for fraction in due_keeps:
                         save_tensors(self._kept(fraction), load_tensors(self.run_dir / CHECKPOINT))
@@ -248,7 +260,8 @@ class Run:
             finished = True
             result = algo.result(ctx)
             self._report_engine_warnings(engine, "the final evaluation")
-            summary = self._finish(ctx, algo, result, iteration, time.perf_counter() - start)
+            summary = self._finish(ctx, algo, result, iteration, time.perf_counter() - start,
+                                   cpu_seconds() - cpu_start)
             loggers.log_summary(summary, algo.progress()[0])
             summarized = True
         except KeyboardInterrupt:
@@ -275,19 +288,19 @@ class Run:
         found = {f: self._kept(f) for f in keep_fractions(self.cfg.get("keep_checkpoints"))}
         return {f: p for f, p in found.items() if p.exists()}
 
-    def _checkpoint(self, ctx: RunContext, algo: Algorithm, iteration: int, wall: float) -> None:
+    def _checkpoint(self, ctx: RunContext, algo: Algorithm, iteration: int, wall: float, cpu: float) -> None:
         save_tensors(
             self.run_dir / CHECKPOINT,
-            {"iteration": iteration, "wall_time": wall, "algorithm": algo.state_dict(),
+            {"iteration": iteration, "wall_time": wall, "cpu_time": cpu, "algorithm": algo.state_dict(),
              "rng": rng_state(ctx.np_rng, ctx.torch_gen)},
         )
         done, total = algo.progress()
         write_json(self.run_dir / "checkpoints" / "state.json",
                    {"iteration": iteration, "progress": done, "total": total, "unit": algo.progress_unit,
-                    "wall_time": wall})
+                    "wall_time": wall, "cpu_time": cpu})
 
     def _finish(self, ctx: RunContext, algo: Algorithm, result: RunResult, iteration: int,
-                wall: float) -> dict[str, Any]:
+                wall: float, cpu: float) -> dict[str, Any]:
         space = ctx.space
         designs = self.run_dir / "designs"
         designs.mkdir(parents=True, exist_ok=True)
@@ -311,6 +324,7 @@ class Run:
             "score_name": result.score_name,
             "budget_used": {"unit": algo.progress_unit, "done": done, "total": total, "iterations": iteration},
             "wall_time_s": round(wall, 3),
+            "cpu_time_s": round(cpu, 3),
             **unstable_episodes(self.run_dir / "metrics.jsonl"),
             "exports": [str(p.relative_to(self.run_dir)) for p in exported],
             "versions": package_versions(),

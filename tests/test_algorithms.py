@@ -96,3 +96,16 @@ def test_an_algorithm_without_episodes_refuses_an_evaluation_seed():
     assert OneShot().evaluate(None) == {"best_score": 1.5, "score_name": "-rmse"}
     with pytest.raises(ConfigError, match="'one_shot' does not evaluate in episodes"):
         OneShot().evaluate(None, seed=3)
+
+
+def test_cpu_time_is_recorded_and_carried_over_a_resume(example_registry, monkeypatch, tmp_path):
+    monkeypatch.setattr(registry_module, "_REGISTRY", example_registry)
+    cfg = compose_run_config(["+space=pendulum_arm", "+algorithm=random_search", "budget=smoke", "progress=false",
+                              "threads=1", "algorithm.total_steps=16000", "algorithm.steps_per_iter=3000"],
+                             example_registry)
+    assert Run(cfg, tmp_path / "part", example_registry).execute(max_iterations=2) is None
+    first = json.loads((tmp_path / "part" / "checkpoints" / "state.json").read_text())["cpu_time"]
+    assert first > 0
+    assert Run(cfg, tmp_path / "part", example_registry).execute(resume=True) is not None
+    summary = json.loads((tmp_path / "part" / "summary.json").read_text())
+    assert summary["cpu_time_s"] > first  # the resumed part adds to what the checkpoint held

@@ -81,7 +81,7 @@ class AlgorithmContract:
             more); None for an algorithm that finishes in one iteration, where only the state round trip
             and the seeding are checked.
         timing_metrics: Metrics and summary keys that measure time (not compared), besides
-            ``wall_time``, ``wall_time_s`` and ``versions``.
+            ``wall_time``, ``wall_time_s``, ``cpu_time_s`` and ``versions``.
     """
 
     interrupt_after: int | None = 2

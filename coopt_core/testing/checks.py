@@ -80,7 +80,7 @@ def _equal_with_nan(x: np.ndarray, y: np.ndarray) -> bool:
     return bool(np.array_equal(x, y))
 
 
-TIMING_KEYS = ("wall_time", "wall_time_s", "versions")
+TIMING_KEYS = ("wall_time", "wall_time_s", "cpu_time_s", "versions")
 """Keys of ``metrics.jsonl`` records and ``summary.json`` that differ between identical runs."""
 
 

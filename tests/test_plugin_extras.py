@@ -37,6 +37,18 @@ TOY_SEARCHES = {"rl": ["cmaes", "bayesopt"]}  # design searches whose libraries 
 SITE = Path(sysconfig.get_paths()["purelib"])
 
 
+def installed(name: str) -> metadata.Distribution:
+    """The distribution installed in ``site-packages`` (never an ``.egg-info`` of a source tree on
+    ``sys.path``, as under ``python -m pytest`` from the repository root).
+
+    Raises:
+        metadata.PackageNotFoundError: For a distribution that is not installed there.
+    """
+    for dist in metadata.distributions(name=name, path=[str(SITE)]):
+        return dist
+    raise metadata.PackageNotFoundError(name)
+
+
 def project(name: str) -> dict:
     """The ``[project]`` table of one of this repository's packages."""
     return tomllib.loads(PYPROJECTS[canonicalize_name(name)].read_text())["project"]
@@ -52,7 +64,7 @@ def requirements(name: str, extras: Iterable[str] = ()) -> list[Requirement]:
             texts += table.get("optional-dependencies", {})[extra]
         return [Requirement(t) for t in texts]
     wanted = [{"extra": e} for e in (*extras, "")]
-    return [r for r in map(Requirement, metadata.requires(name) or [])
+    return [r for r in map(Requirement, installed(name).requires or [])
             if r.marker is None or any(r.marker.evaluate(env) for env in wanted)]
 
 
@@ -69,7 +81,7 @@ def closure(name: str, extras: Iterable[str] = ()) -> dict[str, metadata.Distrib
         key = canonicalize_name(dist_name)
         if key not in found:
             try:
-                found[key] = metadata.distribution(dist_name)
+                found[key] = installed(dist_name)
             except metadata.PackageNotFoundError:
                 raise AssertionError(f"{dist_name}, required by {wanted_by}, is not installed") from None
         for req in requirements(dist_name, dist_extras):
@@ -77,7 +89,7 @@ def closure(name: str, extras: Iterable[str] = ()) -> dict[str, metadata.Distrib
                 continue
             todo.append((req.name, tuple(req.extras), dist_name))
             try:
-                version = metadata.version(req.name)
+                version = installed(req.name).version
             except metadata.PackageNotFoundError:
                 continue  # reported when popped
             assert req.specifier.contains(version, prereleases=True), (

@@ -122,10 +122,18 @@ undisturbed = trace("ray", 2)
 
 from ray.util.state import list_actors
 
+def actor_node(actor_id):
+    import time
+    for _ in range(200):  # Ray's state API lists a new actor a moment after it starts
+        hosts = [a.node_id for a in list_actors(filters=[("actor_id", "=", actor_id)]) if a.node_id]
+        if hosts:
+            return hosts[0]
+        time.sleep(0.1)
+    raise AssertionError(f"Ray's state API never listed actor {actor_id}")
+
 def lose_a_node(t, batch):
     if t == 60:  # mid-episode: the second episode of each design has started
-        first = batch.executor.actors[0]._actor_id.hex()
-        host = next(a.node_id for a in list_actors(filters=[("actor_id", "=", first)]))
+        host = actor_node(batch.executor.actors[0]._actor_id.hex())
         cluster.remove_node(next(n for n in cluster.worker_nodes if n.node_id == host))
         cluster.add_node(num_cpus=1)  # the cluster heals; the shard may also go to the other node
 

@@ -236,22 +236,26 @@ def plot_labels(rows: list[dict[str, Any]], varying: list[str]) -> list[str]:
     return labels
 
 
+def training_curve(run_dir: Path) -> tuple[str, list[float], list[float]] | None:
+    """``(metric, progress, values)`` of a run's training curve from its ``metrics.jsonl``:
+    ``return_mean``, else ``loss`` (non-finite values left out); None for a run without either, or
+    whose file cannot be read (a warning names it)."""
+    try:
+        recs = [r for r in read_metrics(run_dir / "metrics.jsonl") if isinstance(r, dict)]
+    except (OSError, UnicodeDecodeError) as exc:
+        warn(f"no training curve for '{run_dir}': '{run_dir / 'metrics.jsonl'}' cannot be read ({exc}).")
+        return None
+    key = next((k for k in ("return_mean", "loss") if any(k in r for r in recs)), None)
+    if key is None:
+        return None
+    raw: list[tuple[Any, Any]] = [(r.get("progress", r.get("iteration")), r[key]) for r in recs if key in r]
+    points = [(float(x), float(y)) for x, y in raw if _is_number(x) and _is_number(y) and math.isfinite(y)]
+    return key, [x for x, _ in points], [y for _, y in points]
+
+
 def _curves(members: list[Path]) -> list[tuple[str, list[float], list[float]]]:
-    """``(metric, progress, values)`` of each run's training curve (``return_mean``, else ``loss``)."""
-    out = []
-    for member in members:
-        try:
-            recs = [r for r in read_metrics(member / "metrics.jsonl") if isinstance(r, dict)]
-        except (OSError, UnicodeDecodeError) as exc:
-            warn(f"no training curve for '{member}': '{member / 'metrics.jsonl'}' cannot be read ({exc}).")
-            continue
-        key = next((k for k in ("return_mean", "loss") if any(k in r for r in recs)), None)
-        if key is None:
-            continue
-        raw: list[tuple[Any, Any]] = [(r.get("progress", r.get("iteration")), r[key]) for r in recs if key in r]
-        points = [(float(x), float(y)) for x, y in raw if _is_number(x) and _is_number(y)]
-        out.append((key, [x for x, _ in points], [y for _, y in points]))
-    return out
+    """The training curve of each run that has one (:func:`training_curve`)."""
+    return [c for c in map(training_curve, members) if c is not None]
 
 
 def _plot(rows: list[dict[str, Any]], varying: list[str], path: Path) -> None:

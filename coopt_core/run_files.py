@@ -58,14 +58,14 @@ def read_config(path: str | Path) -> DictConfig:
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"Cannot read '{path}': {_reason(exc)}.") from None
     except Exception as exc:  # noqa: BLE001 - yaml's and OmegaConf's errors share no useful base
-        raise ConfigError(f"'{path}' is not a valid config: {_yaml_problem(exc)}. {fix}") from None
+        raise ConfigError(f"'{path}' is not a valid config: {yaml_problem(exc)}. {fix}") from None
     if not isinstance(cfg, DictConfig):
         raise ConfigError(f"'{path}' is not a valid config: it holds a {type(cfg).__name__}, not a mapping of "
                           f"settings. {fix}")
     return cfg
 
 
-def _yaml_problem(exc: Exception) -> str:
+def yaml_problem(exc: Exception) -> str:
     """The problem and its place from a YAML or OmegaConf error, in one line."""
     mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
     problem = getattr(exc, "problem", None) or str(exc).split("\n")[0]

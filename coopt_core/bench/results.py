@@ -256,20 +256,11 @@ def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
 
 
 def _curve(run: RunResult) -> tuple[str, list[float], list[float]] | None:
-    """``(metric, budget spent, values)`` of a run's training curve: ``return_mean``, else ``loss``."""
-    from coopt_core.metrics import read_metrics
+    """``(metric, budget spent, values)`` of a run's training curve; None without points."""
+    from coopt_core.compare import training_curve
 
-    try:
-        records = [r for r in read_metrics(run.spec.run_dir / "metrics.jsonl") if isinstance(r, dict)]
-    except (OSError, UnicodeDecodeError):
-        return None
-    key = next((k for k in ("return_mean", "loss") if any(k in r for r in records)), None)
-    if key is None:
-        return None
-    raw = [(r.get("progress"), r[key]) for r in records if key in r]
-    points = [(float(x), float(y)) for x, y in raw
-              if isinstance(x, (int, float)) and isinstance(y, (int, float)) and math.isfinite(y)]
-    return (key, [x for x, _ in points], [y for _, y in points]) if points else None
+    curve = training_curve(run.spec.run_dir)
+    return curve if curve is not None and curve[1] else None
 
 
 def plot_curves(space: str, rows: list[Row], path: Path) -> Path | None:

@@ -37,7 +37,7 @@ import yaml
 from coopt_core.errors import ConfigError, CooptError, did_you_mean, unknown_name
 from coopt_core.registry import Registry
 from coopt_core.resolution import budget_names
-from coopt_core.run_files import _yaml_problem
+from coopt_core.run_files import yaml_problem
 
 SUITE_KEYS = ("description", "budget", "seeds", "overrides", "evaluation", "equal_budget", "methods", "spaces")
 METHOD_KEYS = ("algorithm", "trainer", "distribution", "overrides", "seeds", "equal_budget")
@@ -205,7 +205,7 @@ def load_suite(name_or_path: str, registry: Registry, checked: Callable[[str], b
     except (OSError, UnicodeDecodeError) as exc:
         raise ConfigError(f"Cannot read the suite file '{path}': {exc}.") from None
     except yaml.YAMLError as exc:
-        raise ConfigError(f"The suite file '{path}' is not valid YAML: {_yaml_problem(exc)}.") from None
+        raise ConfigError(f"The suite file '{path}' is not valid YAML: {yaml_problem(exc)}.") from None
     return _Reader(path, registry, checked).suite(data)
 
 

@@ -33,6 +33,7 @@ import numpy as np
 import torch
 
 from coopt_core.design_space import Design
+from coopt_core.device import to_device, to_numpy
 from coopt_core.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -58,7 +59,10 @@ class EpisodeRecord:
 
 @dataclass
 class BatchStep:
-    """The result of :meth:`DesignBatchEnv.step`; arrays have a leading batch dimension ``n``."""
+    """The result of :meth:`DesignBatchEnv.step`; arrays have a leading batch dimension ``n``.
+
+    They are numpy arrays, or torch tensors on the batch's :attr:`DesignBatchEnv.device` where it declares one.
+    """
 
     obs: np.ndarray
     reward: np.ndarray
@@ -176,15 +180,36 @@ class DesignBatchEnv(abc.ABC):
         """
         return self._reset(None if seed is None else int(seed))
 
-    def step(self, actions: np.ndarray) -> BatchStep:
+    @property
+    def device(self) -> torch.device | None:
+        """Where a batch that simulates on a torch device keeps its results; None (the default): numpy.
+
+        A batch that declares a device returns torch tensors on it from :meth:`reset` and in every
+        :class:`BatchStep` (``obs``, ``reward``, ``terminated``, ``truncated``, ``final_obs``; the
+        episodes stay a list of :class:`EpisodeRecord`), and takes actions as tensors without a copy
+        through the host. Every other batch returns numpy arrays.
+        """
+        return None
+
+    def step(self, actions: np.ndarray | torch.Tensor) -> BatchStep:
         """Apply padded actions ``(n, act_dim)`` in [-1, 1] (padding ignored) and auto-reset finished envs.
+
+        Actions may be a numpy array or a torch tensor. A batch with a :attr:`device` takes them as a
+        float64 tensor on it (a tensor already there is not copied through the host) and returns
+        tensors there; any other batch takes them as a float64 numpy array and returns numpy arrays.
 
         Raises:
             ValueError: For actions of another shape (a programming error, not a user's).
         """
-        actions = np.asarray(actions, dtype=np.float64)
-        if actions.shape != (self.num_envs, self.act_dim):
-            raise ValueError(f"Batch actions must have shape {(self.num_envs, self.act_dim)}; got {actions.shape}.")
+        device = self.device
+        if device is not None:
+            actions = to_device(actions, device, torch.float64)
+        else:
+            actions = np.asarray(to_numpy(actions) if isinstance(actions, torch.Tensor) else actions,
+                                 dtype=np.float64)
+        if tuple(actions.shape) != (self.num_envs, self.act_dim):
+            raise ValueError(f"Batch actions must have shape {(self.num_envs, self.act_dim)}; "
+                             f"got {tuple(actions.shape)}.")
         return self._step(actions)
 
     def render(self, index: int, width: int = 320, height: int = 240) -> np.ndarray | None:
@@ -238,7 +263,8 @@ class DesignBatchEnv(abc.ABC):
     def _reset(self, seed: int | None) -> np.ndarray: ...
 
     @abc.abstractmethod
-    def _step(self, actions: np.ndarray) -> BatchStep: ...
+    def _step(self, actions: Any) -> BatchStep:
+        """Step with validated actions: a float64 array, or a tensor on :attr:`device` where it is set."""
 
     def _render(self, index: int, width: int, height: int) -> np.ndarray | None:
         return None
@@ -640,7 +666,14 @@ class PaddedBatchEnv(DesignBatchEnv):
         self.act_mask = np.zeros((env.num_envs, act_dim), dtype=bool)
         self.act_mask[:, : env.act_dim] = env.act_mask
 
-    def _pad(self, obs: np.ndarray) -> np.ndarray:
+    @property
+    def device(self) -> torch.device | None:
+        """The wrapped batch's (its tensors are padded with torch, on that device)."""
+        return self.env.device
+
+    def _pad(self, obs: Any) -> Any:
+        if isinstance(obs, torch.Tensor):
+            return torch.nn.functional.pad(obs.to(torch.float32), (0, self.obs_dim - obs.shape[1]))
         out = np.zeros((obs.shape[0], self.obs_dim), dtype=np.float32)
         out[:, : obs.shape[1]] = obs
         return out
@@ -648,7 +681,7 @@ class PaddedBatchEnv(DesignBatchEnv):
     def _reset(self, seed: int | None) -> np.ndarray:
         return self._pad(self.env.reset(seed=seed))
 
-    def _step(self, actions: np.ndarray) -> BatchStep:
+    def _step(self, actions: Any) -> BatchStep:
         st = self.env.step(actions[:, : self.env.act_dim])
         return BatchStep(self._pad(st.obs), st.reward, st.terminated, st.truncated, self._pad(st.final_obs),
                          st.episodes)

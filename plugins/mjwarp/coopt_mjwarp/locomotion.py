@@ -3,9 +3,10 @@
 :class:`DeviceLocomotion` keeps the runner's configuration (joint limits, initial poses, alive
 criteria, observation layout, reset-noise generators: all computed by the runner itself) and
 replaces its numpy step by the same formulas on float64 torch tensors on the shard's device,
-read from the MuJoCo Warp arrays without copies. Only the actions (in) and, for the trainer,
-observations, rewards and flags (out) cross between host and device; reset noise is drawn on the
-host from each robot's own generator, so resets equal the CPU runner's.
+read from the MuJoCo Warp arrays without copies. :meth:`DeviceLocomotion.step_device` takes and
+returns device tensors (what a device batch hands a learner on the same device);
+:meth:`DeviceLocomotion.step` copies them to numpy. Reset noise is drawn on the host from each
+robot's own generator, so resets equal the CPU runner's.
 """
 
 from __future__ import annotations

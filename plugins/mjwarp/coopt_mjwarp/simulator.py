@@ -11,7 +11,7 @@ from coopt_robot.locomotion import RigidShard
 from coopt_robot.simulator import RigidSimulator
 from coopt_robot.spaces import robot_of
 
-from coopt_core.batch import BatchWorker
+from coopt_core.batch import BatchWorker, DesignBatchEnv
 from coopt_core.design_space import Design, DesignSpace
 from coopt_core.task import Task
 
@@ -32,17 +32,21 @@ class MjwarpSimulator(RigidSimulator):
         height: Frame height.
         workers: Unused (one shard holds the whole batch); kept for the ``sim`` group's common keys.
         executor: ``"inline"`` only: the batch lives in this process, next to its device.
+        tensors: Batches return torch tensors on the device and take actions there
+            (:class:`~coopt_mjwarp.batch.DeviceBatchEnv`, whose ``device`` a learner on that device
+            reads: no copy through the host per step); False: numpy batches, as every simulator's.
     """
 
     name = "mjwarp"
     executors: ClassVar[tuple[str, ...]] = ("inline",)
 
     def __init__(self, device: str | None = None, width: int = 320, height: int = 240, workers: int | None = None,
-                 executor: str = "inline") -> None:
+                 executor: str = "inline", tensors: bool = False) -> None:
         super().__init__(workers=workers, executor=executor, width=width, height=height)
         from coopt_mjwarp.device import check_device
 
         self.device = check_device("cpu" if device is None else str(device))
+        self.tensors = bool(tensors)
 
     def shard_factory(self) -> Callable[[], RigidShard]:
         from coopt_mjwarp.shard import MjwarpShard  # MuJoCo Warp loads only when a model is built
@@ -53,6 +57,14 @@ class MjwarpSimulator(RigidSimulator):
         from coopt_core.executor import InlineExecutor
 
         return InlineExecutor(), 1
+
+    def _make_batch(self, space: DesignSpace, designs: list[Design], task: Task, seed: int | None) -> DesignBatchEnv:
+        if not self.tensors:
+            return super()._make_batch(space, designs, task, seed)
+        from coopt_mjwarp.batch import DeviceBatchEnv
+
+        (worker,) = self._batch_workers(space, designs, task, seed, [slice(0, len(designs))])
+        return DeviceBatchEnv(designs, [space.features(d) for d in designs], worker, seed)
 
     def _batch_workers(self, space: DesignSpace, designs: list[Design], task: Task, seed: int | None,
                        slices: list[slice]) -> list[Callable[[], BatchWorker]]:

@@ -1,4 +1,9 @@
-"""The batch worker of ``mjwarp``: the whole batch in one :class:`DeviceLocomotion` in this process."""
+"""The batch worker of ``mjwarp``: the whole batch in one :class:`DeviceLocomotion` in this process.
+
+It serves numpy batches (:class:`~coopt_core.batch.BatchWorker`'s ``reset`` and ``step``) and device
+batches (:class:`~coopt_mjwarp.batch.DeviceBatchEnv`, through :meth:`MjwarpWorker.reset_device` and
+:meth:`MjwarpWorker.step_device`), with the same bookkeeping on torch tensors.
+"""
 
 from __future__ import annotations
 
@@ -6,18 +11,19 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import torch
 from coopt_robot.batch import RESET_SEED_STRIDE
 from coopt_robot.description import RobotDescription
 from coopt_robot.locomotion import LocomotionTask
 from coopt_robot.terrain import Terrain
 
-from coopt_core.batch import BatchWorker, ShardStep
+from coopt_core.batch import BatchStep, BatchWorker, EpisodeRecord, ShardStep
 from coopt_mjwarp.locomotion import DeviceLocomotion
 from coopt_mjwarp.shard import MjwarpShard
 
 
 class MjwarpWorker(BatchWorker):
-    """``k`` designs stepped on one Warp device; hands numpy arrays to the batch (and so to the trainer).
+    """``k`` designs stepped on one Warp device; hands numpy arrays, or tensors on the device, to the batch.
 
     Reset seeds follow :class:`coopt_robot.batch.RigidWorker`'s, so a batch resets its designs to the
     same poses as the ``mujoco`` simulator's batches.
@@ -32,6 +38,9 @@ class MjwarpWorker(BatchWorker):
         offset: Global index of the first design.
     """
 
+    _t_returns: torch.Tensor | None = None
+    _t_lengths: torch.Tensor | None = None
+
     def __init__(self, device: str, robots: list[RobotDescription], task: LocomotionTask,
                  features: np.ndarray | None, seeds: Sequence[int] | None, terrain: Terrain | None = None,
                  offset: int = 0) -> None:
@@ -39,13 +48,59 @@ class MjwarpWorker(BatchWorker):
                                        terrain=terrain)
         self.offset = int(offset)
 
+    def torch_device(self) -> torch.device:
+        """The torch device of the Warp device (where :meth:`step_device` keeps its tensors)."""
+        return self.runner.dev
+
+    def reset_device(self, seed: int | None) -> torch.Tensor:
+        """:meth:`reset` with the observations ``(k, width)`` float32 left on the device."""
+        self.sizes()  # fresh counters of the numpy path, so either path may follow
+        self._seed(seed)
+        k = len(self.runner.robots)
+        self._t_returns = torch.zeros(k, dtype=torch.float64, device=self.runner.dev)
+        self._t_lengths = torch.zeros(k, dtype=torch.long, device=self.runner.dev)
+        return self.runner.reset_device()
+
+    def step_device(self, actions: torch.Tensor) -> BatchStep:
+        """:meth:`~coopt_core.batch.BatchWorker.step`'s bookkeeping on the device: a :class:`BatchStep` of
+        tensors there. Only finished episodes' returns, lengths and flags are read back to the host,
+        once per step that ends any."""
+        if self._t_returns is None or self._t_lengths is None:
+            raise RuntimeError("reset a device batch worker (reset_device) before stepping it")
+        obs, reward, terminated, truncated, unstable = self.runner.step_device(actions)
+        finite_reward = torch.isfinite(reward)
+        unstable = unstable | ~finite_reward | ~torch.isfinite(obs).all(1)
+        reward = torch.where(finite_reward, reward, torch.zeros_like(reward))
+        terminated = terminated | unstable
+        truncated = truncated & ~terminated
+        self._t_returns += reward
+        self._t_lengths += 1
+        done = torch.nonzero(terminated | truncated).reshape(-1)  # the one read back of every step
+        final = obs
+        episodes: list[EpisodeRecord] = []
+        if done.numel():
+            final = obs.clone()
+            final[done] = torch.nan_to_num(obs[done])
+            rows = torch.stack([done.double(), self._t_returns[done], self._t_lengths[done].double(),
+                                unstable[done].double()], 1).tolist()
+            episodes = [EpisodeRecord(int(i), float(r), int(n), bool(u)) for i, r, n, u in rows]
+            self._t_returns[done] = 0.0
+            self._t_lengths[done] = 0
+            idx = np.array([int(row[0]) for row in rows], dtype=np.int64)
+            obs = obs.clone()
+            obs[done] = self.runner.reset_device(idx)[done]
+        return BatchStep(obs, reward.to(torch.float32), terminated, truncated, final, episodes)
+
+    def _seed(self, seed: int | None) -> None:
+        if seed is not None:
+            k = len(self.runner.robots)
+            self.runner.seed_robots([seed + RESET_SEED_STRIDE * (self.offset + j) for j in range(k)])
+
     def _sizes(self) -> tuple[Sequence[int], Sequence[int]]:
         return self.runner.obs_sizes.copy(), self.runner.n_act.copy()
 
     def _reset(self, seed: int | None) -> np.ndarray:
-        if seed is not None:
-            k = len(self.runner.robots)
-            self.runner.seed_robots([seed + RESET_SEED_STRIDE * (self.offset + j) for j in range(k)])
+        self._seed(seed)
         return self.runner.reset()
 
     def _reset_some(self, indices: np.ndarray) -> np.ndarray:

@@ -14,8 +14,9 @@ Devices: the learner works where its policy's parameters are (the ``ppo`` traine
 The rollout buffers, advantages, normalizers and updates live there. A batch may return its
 observations, rewards and episode ends as numpy arrays, which are copied to the device once per
 step, or as torch tensors already on the device (a batch that simulates there), which are used as
-they are, without a copy through the host. Actions go to the batch as a numpy array (its
-:meth:`~coopt_core.batch.DesignBatchEnv.step` takes one). Random numbers come from the learner's
+they are, without a copy through the host. Actions go to the batch as the tensor the policy
+made (:meth:`~coopt_core.batch.DesignBatchEnv.step` copies it to the host for a numpy batch and
+keeps it on the device for a batch that declares one). Random numbers come from the learner's
 generator on its own device (the run's CPU generator) and are moved, so a seed gives the same
 actions and minibatches on every device.
 """
@@ -31,7 +32,7 @@ import numpy as np
 import torch
 
 from coopt_core.batch import DesignBatchEnv, EpisodeRecord
-from coopt_core.device import generator_device, to_device, to_numpy
+from coopt_core.device import generator_device, to_device
 from coopt_core.errors import ConfigError, shown
 from coopt_rl.normalizer import RunningMeanStd
 from coopt_rl.policy import GaussianMLPPolicy
@@ -204,7 +205,7 @@ class PPO:
             x = self._inputs(self._obs)
             eps = self._randn(n, env.act_dim)
             a = pol.actor(x) + std * eps
-            step = env.step(to_numpy(a.clamp(-1.0, 1.0)))
+            step = env.step(a.clamp(-1.0, 1.0))
             truncated = to_device(step.truncated, dev, torch.bool)
             trunc = torch.nonzero(truncated).reshape(-1)
             if trunc.numel():  # bootstrap time-limit truncations from the observation that ended them

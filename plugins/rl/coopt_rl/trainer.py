@@ -223,7 +223,7 @@ class PPOTrainer(ControllerTrainer):
                 if t % every == 0:
                     frame = first if t == 0 else env.render(0, 320, 240)
                     writer.send(np.ascontiguousarray(np.asarray(frame, dtype=np.uint8)[..., :3]))
-                step = env.step(self.controller.act(obs, feats, mask).numpy())
+                step = env.step(self.controller.act(obs, feats, mask))
                 obs = torch.as_tensor(step.obs)
             writer.close()
         except Exception as exc:  # rendering is a nicety: never fail a finished run over it

@@ -6,3 +6,5 @@ height: 240
 # one shard in this process holds the whole batch (kept for the sim group's common keys)
 workers: null
 executor: inline
+# batches return torch tensors on the device (PPO on the same device keeps its rollout there); false: numpy
+tensors: false

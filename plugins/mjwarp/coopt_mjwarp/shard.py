@@ -17,6 +17,7 @@ import mujoco
 import numpy as np
 import torch
 from coopt_mujoco.compile import CompiledRobot, compile_robot
+from coopt_mujoco.render import RobotRenderers
 from coopt_robot.description import RobotDescription
 from coopt_robot.locomotion import LocomotionTask, RigidShard, RobotState
 from coopt_robot.mjcf import PhysicsOptions
@@ -80,7 +81,7 @@ class MjwarpShard(RigidShard):
         self.device_name = device
         self.robots: list[RobotDescription] = []
         self.groups: list[WorldGroup] = []
-        self._renderers: dict[tuple[int, int, int], mujoco.Renderer] = {}
+        self._renderers = RobotRenderers()
 
     # -- building ------------------------------------------------------------------------------
     def build(self, robots: list[RobotDescription], terrain: Terrain, task: LocomotionTask) -> None:
@@ -105,8 +106,7 @@ class MjwarpShard(RigidShard):
         for gi, g in enumerate(self.groups):
             self._group_of[g.rows] = gi
             self._local[g.rows] = np.arange(g.nworld)
-        for key in list(self._renderers):
-            self._renderers.pop(key).close()
+        self._renderers.close()
         self.gather()
 
     # -- resetting -----------------------------------------------------------------------------
@@ -198,19 +198,7 @@ class MjwarpShard(RigidShard):
         c.data.qpos[:] = g.qpos[w].cpu().numpy()
         c.data.qvel[:] = g.qvel[w].cpu().numpy()
         mujoco.mj_forward(c.model, c.data)
-        key = (i, width, height)
-        if key not in self._renderers:
-            self._renderers[key] = mujoco.Renderer(c.model, height=height, width=width)
-        renderer = self._renderers[key]
-        cam = mujoco.MjvCamera()
-        cam.lookat[:] = c.data.xpos[c.torso]
-        cam.distance = 2.5 + 2.0 * float(np.ptp(c.data.xpos[c.link_bodies], axis=0).max())
-        cam.azimuth = 90.0
-        cam.elevation = -15.0
-        renderer.update_scene(c.data, camera=cam)
-        return renderer.render().copy()
+        return self._renderers.render(i, c, width, height)
 
     def close(self) -> None:
-        for r in self._renderers.values():
-            r.close()
-        self._renderers.clear()
+        self._renderers.close()

@@ -30,6 +30,7 @@ from coopt_core.batch import restore_array, snapshot_part
 from coopt_core.loggers import report_engine_warning
 from coopt_mujoco.compile import CompiledRobot, compile_robot
 from coopt_mujoco.layout import STATE_SPEC, StateLayout
+from coopt_mujoco.render import RobotRenderers
 
 _BAD_WARNINGS = [int(mujoco.mjtWarning.mjWARN_BADQACC), int(mujoco.mjtWarning.mjWARN_BADQPOS),
                  int(mujoco.mjtWarning.mjWARN_BADQVEL)]
@@ -60,7 +61,7 @@ class MujocoShard(RigidShard):
         self.robots: list[RobotDescription] = []
         self.compiled: list[CompiledRobot] = []
         self.frame_skip = 4
-        self._renderers: dict[tuple[int, int, int], mujoco.Renderer] = {}
+        self._renderers = RobotRenderers()
         self._render_size = render_size
         self._pool: ThreadPoolExecutor | None = None
 
@@ -72,8 +73,7 @@ class MujocoShard(RigidShard):
         self._timestep = task.timestep
         self.robots = list(robots)
         self.compiled = [compile_robot(r, terrain, opts) for r in robots]
-        for key in list(self._renderers):
-            self._renderers.pop(key).close()
+        self._renderers.close()
         k = len(robots)
         n_joints = max((r.num_actuators for r in robots), default=0)
         n_feet = max((len(r.feet) for r in robots), default=0)
@@ -189,23 +189,10 @@ class MujocoShard(RigidShard):
 
     # -- rendering -----------------------------------------------------------------------------
     def render(self, i: int, width: int, height: int) -> np.ndarray:
-        c = self.compiled[i]
-        key = (i, width, height)
-        if key not in self._renderers:
-            self._renderers[key] = mujoco.Renderer(c.model, height=height, width=width)
-        renderer = self._renderers[key]
-        cam = mujoco.MjvCamera()
-        cam.lookat[:] = c.data.xpos[c.torso]
-        cam.distance = 2.5 + 2.0 * float(np.ptp(c.data.xpos[c.link_bodies], axis=0).max())
-        cam.azimuth = 90.0
-        cam.elevation = -15.0
-        renderer.update_scene(c.data, camera=cam)
-        return renderer.render().copy()
+        return self._renderers.render(i, self.compiled[i], width, height)
 
     def close(self) -> None:
-        for r in self._renderers.values():
-            r.close()
-        self._renderers.clear()
+        self._renderers.close()
         if self._pool is not None:
             self._pool.shutdown(wait=True)
             self._pool = None

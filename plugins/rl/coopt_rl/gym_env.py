@@ -138,7 +138,7 @@ def run_episodes(policy: GaussianMLPPolicy, env: DesignBatchEnv, seed: int, max_
     mask = torch.as_tensor(env.obs_mask, dtype=torch.float32)
     returns = np.full(env.num_envs, np.nan)
     for _ in range(max_steps):
-        step = env.step(policy.act(obs, feats, mask).numpy())
+        step = env.step(policy.act(obs, feats, mask))  # a device batch keeps the tensor on its device
         for ep in step.episodes:
             if np.isnan(returns[ep.index]):
                 returns[ep.index] = ep.ret

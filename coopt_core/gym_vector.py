@@ -14,6 +14,7 @@ entry point builds its task without a limit of its own (:data:`NO_LIMIT`) and gy
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
@@ -25,6 +26,7 @@ from gymnasium.vector.utils import batch_space
 
 from coopt_core.batch import DesignBatchEnv
 from coopt_core.design_space import Design
+from coopt_core.device import to_numpy
 from coopt_core.errors import ConfigError, did_you_mean
 
 NO_LIMIT = 2**31 - 1
@@ -120,7 +122,7 @@ class DesignBatchVectorEnv(VectorEnv):
         if seed is None:
             seed = self._seed if not self._was_reset else int(self.np_random.integers(2**31 - 1))
         self._was_reset = True
-        return self.batch.reset(seed=seed), {}
+        return to_numpy(self.batch.reset(seed=seed)), {}  # gymnasium's API is numpy, whatever the batch's device
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """Apply ``actions`` ``(num_envs, act_dim)`` within the action bounds; auto-reset ended episodes.
@@ -132,6 +134,10 @@ class DesignBatchVectorEnv(VectorEnv):
         if (self._low, self._high) != (-1.0, 1.0):
             a = 2.0 * (a - self._low) / (self._high - self._low) - 1.0
         st = self.batch.step(a)
+        if self.batch.device is not None:  # a device batch's tensors, back on the host for gymnasium
+            st = dataclasses.replace(st, obs=to_numpy(st.obs), reward=to_numpy(st.reward),
+                                     terminated=to_numpy(st.terminated), truncated=to_numpy(st.truncated),
+                                     final_obs=to_numpy(st.final_obs))
         infos: dict[str, Any] = {}
         done = st.terminated | st.truncated
         if done.any():

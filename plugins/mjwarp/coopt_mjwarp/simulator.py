@@ -34,19 +34,20 @@ class MjwarpSimulator(RigidSimulator):
         executor: ``"inline"`` only: the batch lives in this process, next to its device.
         tensors: Batches return torch tensors on the device and take actions there
             (:class:`~coopt_mjwarp.batch.DeviceBatchEnv`, whose ``device`` a learner on that device
-            reads: no copy through the host per step); False: numpy batches, as every simulator's.
+            reads: no copy through the host per step); False: numpy batches, as every simulator's;
+            None: tensors on a CUDA device, numpy on the CPU.
     """
 
     name = "mjwarp"
     executors: ClassVar[tuple[str, ...]] = ("inline",)
 
     def __init__(self, device: str | None = None, width: int = 320, height: int = 240, workers: int | None = None,
-                 executor: str = "inline", tensors: bool = False) -> None:
+                 executor: str = "inline", tensors: bool | None = None) -> None:
         super().__init__(workers=workers, executor=executor, width=width, height=height)
         from coopt_mjwarp.device import check_device
 
         self.device = check_device("cpu" if device is None else str(device))
-        self.tensors = bool(tensors)
+        self.tensors = self.device.startswith("cuda") if tensors is None else bool(tensors)
 
     def shard_factory(self) -> Callable[[], RigidShard]:
         from coopt_mjwarp.shard import MjwarpShard  # MuJoCo Warp loads only when a model is built

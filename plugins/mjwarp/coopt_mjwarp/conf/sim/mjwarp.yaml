@@ -6,5 +6,6 @@ height: 240
 # one shard in this process holds the whole batch (kept for the sim group's common keys)
 workers: null
 executor: inline
-# batches return torch tensors on the device (PPO on the same device keeps its rollout there); false: numpy
-tensors: false
+# batches return torch tensors on the device (PPO on the same device keeps its rollout there); false: numpy;
+# null: tensors on a CUDA device, numpy on the CPU
+tensors: null

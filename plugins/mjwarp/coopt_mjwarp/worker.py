@@ -12,17 +12,17 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
-from coopt_robot.batch import RESET_SEED_STRIDE
+from coopt_robot.batch import RigidWorker
 from coopt_robot.description import RobotDescription
 from coopt_robot.locomotion import LocomotionTask
 from coopt_robot.terrain import Terrain
 
-from coopt_core.batch import BatchStep, BatchWorker, EpisodeRecord, ShardStep
+from coopt_core.batch import BatchStep, EpisodeRecord
 from coopt_mjwarp.locomotion import DeviceLocomotion
 from coopt_mjwarp.shard import MjwarpShard
 
 
-class MjwarpWorker(BatchWorker):
+class MjwarpWorker(RigidWorker):
     """``k`` designs stepped on one Warp device; hands numpy arrays, or tensors on the device, to the batch.
 
     Reset seeds follow :class:`coopt_robot.batch.RigidWorker`'s, so a batch resets its designs to the
@@ -41,12 +41,13 @@ class MjwarpWorker(BatchWorker):
     _t_returns: torch.Tensor | None = None
     _t_lengths: torch.Tensor | None = None
 
+    runner_type = DeviceLocomotion
+    runner: DeviceLocomotion
+
     def __init__(self, device: str, robots: list[RobotDescription], task: LocomotionTask,
                  features: np.ndarray | None, seeds: Sequence[int] | None, terrain: Terrain | None = None,
                  offset: int = 0) -> None:
-        self.runner = DeviceLocomotion(MjwarpShard(device), robots, task, features=features, seed=seeds,
-                                       terrain=terrain)
-        self.offset = int(offset)
+        super().__init__(MjwarpShard(device), robots, task, features, seeds, terrain, offset)
 
     def torch_device(self) -> torch.device:
         """The torch device of the Warp device (where :meth:`step_device` keeps its tensors)."""
@@ -90,31 +91,6 @@ class MjwarpWorker(BatchWorker):
             obs = obs.clone()
             obs[done] = self.runner.reset_device(idx)[done]
         return BatchStep(obs, reward.to(torch.float32), terminated, truncated, final, episodes)
-
-    def _seed(self, seed: int | None) -> None:
-        if seed is not None:
-            k = len(self.runner.robots)
-            self.runner.seed_robots([seed + RESET_SEED_STRIDE * (self.offset + j) for j in range(k)])
-
-    def _sizes(self) -> tuple[Sequence[int], Sequence[int]]:
-        return self.runner.obs_sizes.copy(), self.runner.n_act.copy()
-
-    def _reset(self, seed: int | None) -> np.ndarray:
-        self._seed(seed)
-        return self.runner.reset()
-
-    def _reset_some(self, indices: np.ndarray) -> np.ndarray:
-        return self.runner.reset(indices)[indices]
-
-    def _step(self, actions: np.ndarray) -> ShardStep:
-        obs, reward, terminated, truncated, unstable = self.runner.step(actions)
-        return ShardStep(obs, reward, terminated, truncated, unstable)
-
-    def _render(self, index: int, width: int, height: int) -> np.ndarray | None:
-        return self.runner.shard.render(index, width, height)
-
-    def close(self) -> None:
-        self.runner.shard.close()
 
 
 @dataclass

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, fields
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -33,6 +33,9 @@ _RUNNER_ARRAYS = ("h0", "potential", "steps", "last_terms")
 class RigidWorker(BatchWorker):
     """``k`` designs of a batch stepped together by one engine shard (runs where the executor puts it).
 
+    An engine whose task math runs elsewhere (on a device) sets :attr:`runner_type` to its own
+    :class:`~coopt_robot.locomotion.LocomotionRunner`.
+
     Args:
         shard: The engine's shard (unbuilt).
         robots: The shard's robots.
@@ -43,20 +46,26 @@ class RigidWorker(BatchWorker):
         offset: Global index of the shard's first design.
     """
 
+    runner_type: ClassVar[type[LocomotionRunner]] = LocomotionRunner
+
     def __init__(self, shard: RigidShard, robots: list[RobotDescription], task: LocomotionTask,
                  features: np.ndarray | None, seeds: Sequence[int] | None, terrain: Terrain | None = None,
                  offset: int = 0) -> None:
-        self.runner = LocomotionRunner(shard, robots, task, features=features, seed=seeds, terrain=terrain)
+        self.runner = self.runner_type(shard, robots, task, features=features, seed=seeds, terrain=terrain)
         self.offset = int(offset)
 
     def _sizes(self) -> tuple[Sequence[int], Sequence[int]]:
         return self.runner.obs_sizes.copy(), self.runner.n_act.copy()
 
     def _reset(self, seed: int | None) -> np.ndarray:
+        self._seed(seed)
+        return self.runner.reset()
+
+    def _seed(self, seed: int | None) -> None:
+        """Seed each robot's reset noise from the batch's reset seed and its index in the batch."""
         if seed is not None:
             k = len(self.runner.robots)
             self.runner.seed_robots([seed + RESET_SEED_STRIDE * (self.offset + j) for j in range(k)])
-        return self.runner.reset()
 
     def _reset_some(self, indices: np.ndarray) -> np.ndarray:
         return self.runner.reset(indices)[indices]

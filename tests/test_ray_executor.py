@@ -148,7 +148,7 @@ def lose_every_node(t, batch):
 
 rx.configure(address=cluster.address, rebuild_timeout_s=20)
 try:
-    trace("ray", 2, steps=20, hook=lose_every_node)
+    trace("ray", 2, steps=300, hook=lose_every_node)  # time for the nodes to die while it steps
 except rx.WorkerLostError as exc:
     assert "coopt resume" in str(exc), exc
     print("stopped:", exc)

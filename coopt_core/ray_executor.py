@@ -36,6 +36,10 @@ if TYPE_CHECKING:
 INSTALL_HINT = "pip install 'coopt-core[ray]'"
 
 
+_RELEASE_WAIT_S = 5.0
+"""The longest ``RayExecutor.close`` waits for the cluster to report its actors' CPUs free again."""
+
+
 class WorkerLostError(CooptError):
     """A Ray worker died and its shard could not be rebuilt."""
 
@@ -142,6 +146,8 @@ class RayExecutor(Executor):
         self.logs: list[list[tuple[str, tuple]] | None] = []
         self.rebuilt = 0
         """Shards rebuilt after a lost worker (for tests and run records)."""
+        self.held_cpus = 0.0
+        """CPUs this batch's actors reserve (0 when it shares another batch's)."""
 
     # -- actors --------------------------------------------------------------------------------
     def _spawn(self, factory: Callable[[], BatchWorker], num_cpus: float | None = None) -> Any:
@@ -174,6 +180,7 @@ class RayExecutor(Executor):
         # rather than waited for
         share = need > float(self.ray.available_resources().get("CPU", 0.0))
         self.actors = [self._spawn(f, num_cpus=0 if share else None) for f in self.factories]
+        self.held_cpus = 0.0 if share else need
         self.logs = [[] for _ in self.factories]
         refs = [a.call.remote("sizes", ()) for a in self.actors]
         ready, pending = self.ray.wait(refs, num_returns=len(refs), timeout=self.settings.rebuild_timeout_s)
@@ -256,6 +263,11 @@ class RayExecutor(Executor):
         return out
 
     def close(self) -> None:
+        """Close the shards and return once the cluster has their CPUs back (a batch made next, such as
+        the next evaluation, then reserves CPUs of its own instead of sharing ones about to be freed)."""
+        if not self.actors:
+            return
+        free_before = float(self.ray.available_resources().get("CPU", 0.0))
         for actor in self.actors:
             try:
                 self.ray.get(actor.close.remote(), timeout=10)
@@ -263,6 +275,12 @@ class RayExecutor(Executor):
                 pass
             self.ray.kill(actor)
         self.actors, self.factories, self.logs = [], [], []
+        total = float(self.ray.cluster_resources().get("CPU", 0.0))
+        expected, self.held_cpus = min(total, free_before + self.held_cpus), 0.0
+        deadline = time.monotonic() + _RELEASE_WAIT_S
+        while float(self.ray.available_resources().get("CPU", 0.0)) < expected - 1e-6 and \
+                time.monotonic() < deadline:
+            time.sleep(0.02)
 
     @property
     def num_workers(self) -> int:

@@ -93,6 +93,10 @@ sim = reg.create("sim", "mujoco", {"executor": "ray", "workers": 2})
 holding = sim.make_batch(space, designs, task, seed=3)  # holds both CPUs, as a training batch does
 assert same(inline, trace("ray", 2))  # a second batch (an evaluation) shares them
 holding.close()
+for _ in range(2):  # a batch made right after another closed reserves CPUs of its own, not shared ones
+    again = sim.make_batch(space, designs, task, seed=3)
+    assert again.executor.held_cpus == 2, again.executor.held_cpus
+    again.close()
 rx.configure(num_cpus=1, rebuild_timeout_s=3)
 try:
     trace("ray", 3)
@@ -133,6 +137,7 @@ def actor_node(actor_id):
 
 def lose_a_node(t, batch):
     if t == 60:  # mid-episode: the second episode of each design has started
+        assert batch.executor.held_cpus == 2, "the shards reserve the CPUs of the worker nodes"
         host = actor_node(batch.executor.actors[0]._actor_id.hex())
         cluster.remove_node(next(n for n in cluster.worker_nodes if n.node_id == host))
         cluster.add_node(num_cpus=1)  # the cluster heals; the shard may also go to the other node

@@ -20,6 +20,9 @@ keep_checkpoints: []
 top_k: 5
 # Show a progress bar on the terminal.
 progress: true
+# Render the best design at the end of a run (designs/best.mp4 or best.png, as the simulator renders);
+# false skips these rollouts (benchmark suites, CI). Plots of the metrics are drawn either way.
+render: true
 # Experiment trackers that receive every record of metrics.jsonl, the config and the summary
 # (docs/tracking.md): tensorboard (event files in <run>/tb/), mlflow, or a plugin's; [] for none.
 # A logger with settings: loggers=[tensorboard,{name:mlflow,tracking_uri:'file:///abs/mlruns'}].

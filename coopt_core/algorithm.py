@@ -11,6 +11,7 @@ from coopt_core.errors import ConfigError
 
 if TYPE_CHECKING:
     from coopt_core.run_context import RunContext
+    from coopt_core.trainer import ControllerTrainer
 
 
 @dataclass
@@ -117,6 +118,14 @@ class Algorithm(abc.ABC):
 
     def write_artifacts(self, ctx: RunContext, result: RunResult) -> None:
         """Write plugin-specific files (plots, renderings, exports) into ``ctx.run_dir``."""
+
+    @staticmethod
+    def render_best(ctx: RunContext, trainer: ControllerTrainer, design: Design) -> str | None:
+        """Render ``trainer``'s controller on ``design`` into ``designs/best.*`` (what the simulator
+        renders: a video or frames); None where it cannot, or where the run says ``render=false``."""
+        if not ctx.render:
+            return None
+        return trainer.render(design, str(ctx.run_dir / "designs" / "best"))
 
     def best_so_far(self) -> float | None:
         """The best score seen so far, for the progress bar."""

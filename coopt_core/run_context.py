@@ -47,6 +47,11 @@ class RunContext:
     registry: Registry
     device: torch.device = field(default_factory=lambda: torch.device("cpu"))
 
+    @property
+    def render(self) -> bool:
+        """Whether the run renders its best design at the end (the run-level ``render``, default true)."""
+        return bool(self.cfg.get("render", True))
+
     def make(self, group: str, **extra: Any) -> Any:
         """Build the component that the config names in ``group`` (``distribution``, ``trainer``, ...).
 

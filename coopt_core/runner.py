@@ -417,7 +417,7 @@ def _valid(key: str, value: Any) -> str | None:
             return f"one of {', '.join(DEVICE_OPTIONS)}, e.g. device=cpu"
         resolve_device(value)  # an unknown name, or CUDA where none is visible: its own error says why
         return None
-    if key in ("progress", "overwrite"):
+    if key in ("progress", "overwrite", "render"):
         return None if isinstance(value, bool) else f"true or false, e.g. {key}=false"
     if key == "keep_checkpoints":
         try:
@@ -436,7 +436,7 @@ def _valid(key: str, value: Any) -> str | None:
 
 
 RUN_SETTINGS = ("seed", "device", "threads", "checkpoint_every", "keep_checkpoints", "top_k", "progress", "overwrite",
-                "ray.address", "ray.num_cpus", "ray.replay_limit", "ray.rebuild_timeout_s")
+                "render",                 "ray.address", "ray.num_cpus", "ray.replay_limit", "ray.rebuild_timeout_s")
 """The run-level keys of ``conf/config.yaml`` that :func:`check_run_settings` checks."""
 
 

@@ -115,6 +115,7 @@ def test_a_sweep_into_a_directory_that_holds_runs_is_refused(coopt, tmp_path):
         ("top_k=0", ["top_k=0", "a whole number >= 1"]),
         ("progress=yes", ["progress='yes'", "true or false"]),
         ("overwrite=maybe", ["overwrite='maybe'", "true or false"]),
+        ("render=often", ["render='often'", "true or false"]),
         ("keep_checkpoints=[2]", ["keep_checkpoints=[2]", "fractions of the budget in (0, 1]"]),
         ("ray.num_cpus=0", ["ray.num_cpus=0", "a number > 0"]),
     ],

@@ -4,10 +4,11 @@
 description: Every installed design space with every applicable algorithm, one seed, budget=smoke.
 budget: smoke
 seeds: [0]
-overrides: [threads=1, progress=false]
+overrides: [threads=1, progress=false, render=false]
 evaluation: null
-# budget=smoke does not give every algorithm the same budget (fixed_design 2,048 env steps, the other
-# episodic ones 4,096): the leaderboard flags it, and the suite does not fail on it.
+# budget=smoke gives the generic episodic algorithms 4,096 env steps, while a plugin's own algorithm may
+# count its own smoke budget (the soft crawler's soft_coopt: 24 env steps; the beacons: iterations):
+# the leaderboard flags a space whose methods differ, and the suite does not fail on it.
 equal_budget: false
 methods: applicable
 spaces: all

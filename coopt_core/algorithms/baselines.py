@@ -90,7 +90,7 @@ class FixedDesign(Algorithm):
         return evaluate_final_design(self.trainer, ctx, self.design, episodes, seed, self.eval_episodes)
 
     def write_artifacts(self, ctx: RunContext, result: RunResult) -> None:
-        self.trainer.render(self.design, str(ctx.run_dir / "designs" / "best"))
+        self.render_best(ctx, self.trainer, self.design)
 
 
 class RandomSearch(SequentialDesignSearch):

@@ -155,4 +155,4 @@ class CoOptimization(Algorithm):
         return evaluate_final_design(self.trainer, ctx, self.distribution.mode(), episodes, seed, self.eval_episodes)
 
     def write_artifacts(self, ctx: RunContext, result: RunResult) -> None:
-        self.trainer.render(result.best_design, str(ctx.run_dir / "designs" / "best"))
+        self.render_best(ctx, self.trainer, result.best_design)

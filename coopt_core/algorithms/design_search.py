@@ -191,4 +191,4 @@ class SequentialDesignSearch(Algorithm):
 
     def write_artifacts(self, ctx: RunContext, result: RunResult) -> None:
         if self.best_trainer_state is not None:
-            self.trainer.render(self._with_best_controller(), str(ctx.run_dir / "designs" / "best"))
+            self.render_best(ctx, self.trainer, self._with_best_controller())

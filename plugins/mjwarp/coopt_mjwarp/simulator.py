@@ -7,9 +7,10 @@ from collections.abc import Callable
 from typing import ClassVar
 
 import numpy as np
-from coopt_robot.locomotion import RigidShard
+from coopt_robot.description import RobotDescription
+from coopt_robot.locomotion import LocomotionTask, RigidShard
 from coopt_robot.simulator import RigidSimulator
-from coopt_robot.spaces import robot_of
+from coopt_robot.terrain import Terrain
 
 from coopt_core.batch import BatchWorker, DesignBatchEnv
 from coopt_core.design_space import Design, DesignSpace
@@ -67,15 +68,8 @@ class MjwarpSimulator(RigidSimulator):
         (worker,) = self._batch_workers(space, designs, task, seed, [slice(0, len(designs))])
         return DeviceBatchEnv(designs, [space.features(d) for d in designs], worker, seed)
 
-    def _batch_workers(self, space: DesignSpace, designs: list[Design], task: Task, seed: int | None,
-                       slices: list[slice]) -> list[Callable[[], BatchWorker]]:
+    def worker_factory(self, robots: list[RobotDescription], task: LocomotionTask, features: np.ndarray | None,
+                       seeds: list[int], terrain: Terrain | None, offset: int) -> Callable[[], BatchWorker]:
         from coopt_mjwarp.worker import MjwarpWorkerFactory
 
-        t = self._task(task)
-        robots = [robot_of(space, d) for d in designs]
-        feats = np.stack([space.features(d) for d in designs]).astype(np.float32) if t.append_design else None
-        seeds = np.random.default_rng(seed).integers(0, 2**31 - 1, size=len(designs))
-        terrain = t.terrain_for(seed)
-        shared = None if terrain is t.terrain_obj else terrain
-        return [MjwarpWorkerFactory(self.device, robots[s], t, None if feats is None else feats[s],
-                                    [int(v) for v in seeds[s]], shared, s.start) for s in slices]
+        return MjwarpWorkerFactory(self.device, robots, task, features, seeds, terrain, offset)

@@ -10,6 +10,7 @@ from coopt_rl.policy import GaussianMLPPolicy
 from coopt_rl.ppo import PPO, PPOConfig, gae
 from rl_toys import SMALL_PPO, PointMass, ToySim, make_ctx
 
+from coopt_core.algorithm import Algorithm
 from coopt_core.batch import SerialDesignBatchEnv
 
 
@@ -136,6 +137,12 @@ def test_trainer_renders_a_video_where_the_batch_can_render(tmp_path):
     trainer.setup(ctx)
     out = trainer.render(ctx.space.default(), str(tmp_path / "best"), seconds=1.0)
     assert out is not None and (tmp_path / "best.mp4").stat().st_size > 0
+    # an algorithm's end-of-run rendering follows the run-level `render`
+    assert Algorithm.render_best(ctx, trainer, ctx.space.default()) == str(tmp_path / "designs" / "best.mp4")
+    (tmp_path / "designs" / "best.mp4").unlink()
+    ctx.cfg.render = False
+    assert Algorithm.render_best(ctx, trainer, ctx.space.default()) is None
+    assert not list((tmp_path / "designs").glob("best.*"))
     ctx.simulator = ToySim()  # its batches cannot render: nothing written
     assert trainer.render(ctx.space.default(), str(tmp_path / "none"), seconds=1.0) is None
 

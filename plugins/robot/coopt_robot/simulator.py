@@ -15,9 +15,11 @@ from coopt_core.errors import IncompatibleComponentsError
 from coopt_core.simulator import EpisodicSimulator
 from coopt_core.task import Task
 from coopt_robot.batch import RigidWorkerFactory
+from coopt_robot.description import RobotDescription
 from coopt_robot.gym_env import RigidLocomotionEnv
 from coopt_robot.locomotion import LocomotionTask, RigidShard
 from coopt_robot.spaces import KIND, ArticulatedSpace, BoundedArticulatedSpace, robot_of
+from coopt_robot.terrain import Terrain
 
 
 class RigidSimulator(EpisodicSimulator):
@@ -45,6 +47,13 @@ class RigidSimulator(EpisodicSimulator):
     def shard_factory(self) -> Callable[[], RigidShard]:
         """A picklable callable that builds this engine's shard for a batch."""
         raise NotImplementedError
+
+    def worker_factory(self, robots: list[RobotDescription], task: LocomotionTask, features: np.ndarray | None,
+                       seeds: list[int], terrain: Terrain | None, offset: int) -> Callable[[], BatchWorker]:
+        """A picklable callable that builds one shard's worker where the shard runs (the arguments are
+        :class:`~coopt_robot.batch.RigidWorkerFactory`'s); by default a :class:`~coopt_robot.batch.RigidWorker`
+        around :meth:`shard_factory`'s shard."""
+        return RigidWorkerFactory(self.shard_factory(), robots, task, features, seeds, terrain, offset)
 
     def _check_compatible(self, space: DesignSpace, task: Task | None) -> None:
         if not isinstance(space, ArticulatedSpace):
@@ -85,9 +94,8 @@ class RigidSimulator(EpisodicSimulator):
         seeds = np.random.default_rng(seed).integers(0, 2**31 - 1, size=len(designs))
         terrain = t.terrain_for(seed)
         shared = None if terrain is t.terrain_obj else terrain  # the task's own terrain travels with the task
-        factory = self.shard_factory()
-        return [RigidWorkerFactory(factory, robots[s], t, None if feats is None else feats[s],
-                                   [int(v) for v in seeds[s]], shared, s.start) for s in slices]
+        return [self.worker_factory(robots[s], t, None if feats is None else feats[s], [int(v) for v in seeds[s]],
+                                    shared, s.start) for s in slices]
 
     def _padded_sizes(self, space: DesignSpace, task: Task) -> tuple[int, int] | None:
         if not isinstance(space, BoundedArticulatedSpace):

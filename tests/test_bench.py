@@ -186,3 +186,30 @@ def test_the_smoke_suite_runs_on_the_hopper(cli) -> None:
     board = list(csv.DictReader((cli.cwd / "smoke" / "leaderboard.csv").open()))
     assert {r["method"] for r in board} >= {"coopt", "fixed_design", "random_search", "cmaes", "bayesopt"}
     print(f"smoke suite, hopper: {time.perf_counter() - start:.1f} s")
+
+
+def test_a_plugin_ships_a_suite_in_its_config_directory(cli) -> None:
+    """The example plugin's ``conf/bench_suites/pendulum.yaml`` is a named suite, and a suite name two
+    places use is refused naming both files."""
+    from coopt_core.bench.suite import builtin_suites, load_suite
+    from coopt_core.errors import ConfigError
+    from coopt_core.registry import get_registry
+
+    registry = get_registry()
+    suites = builtin_suites(registry)
+    assert suites["pendulum"].parent.parent.name == "conf" and "smoke" in suites
+    suite = load_suite("pendulum", registry)
+    assert set(suite.methods) == {"coopt", "default_design", "random_designs"} and suite.seeds == (0, 1, 2)
+    res = cli("bench", "pendulum", "--dry-run", "--only", "method=coopt", timeout=120)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "3 run(s) of suite 'pendulum'" in res.stdout and "+space=pendulum_arm" in res.stdout
+
+    class Clash:
+        def config_dirs(self) -> list[str]:
+            return [*registry.config_dirs(), f"file://{cli.cwd}"]
+
+    (cli.cwd / "bench_suites").mkdir()
+    (cli.cwd / "bench_suites" / "smoke.yaml").write_text("description: mine\n")
+    with pytest.raises(ConfigError, match="Two benchmark suites are named 'smoke'") as err:
+        builtin_suites(Clash())  # type: ignore[arg-type]
+    assert str(cli.cwd / "bench_suites" / "smoke.yaml") in str(err.value)

@@ -24,7 +24,8 @@ def parser() -> argparse.ArgumentParser:
     names = ", ".join(builtin_suites()) or "(none)"
     p = argparse.ArgumentParser(prog="coopt bench", description=DESCRIPTION,
                                 epilog="Suite format, built-in suites and outputs: docs/bench.md.")
-    p.add_argument("suite", help=f"a built-in suite ({names}) or the path of a suite file")
+    p.add_argument("suite", help=f"a built-in suite ({names}), one an installed plugin ships, or the path of a "
+                                 "suite file")
     p.add_argument("overrides", nargs="*", metavar="OVERRIDE",
                    help="Hydra overrides for every run, last (they win), e.g. hydra/launcher=basic threads=1")
     p.add_argument("--out", type=Path, default=None, help="the suite's output directory (default: runs/bench/SUITE)")

@@ -160,35 +160,67 @@ def builtin_dir() -> Path:
     return Path(str(files("coopt_conf") / "bench_suites"))
 
 
-def builtin_suites() -> dict[str, Path]:
-    """The built-in suites by name."""
-    folder = builtin_dir()
-    return {p.stem: p for p in sorted(folder.glob("*.yaml"))} if folder.is_dir() else {}
+def _suite_folder(config_dir: str) -> Path | None:
+    """The ``bench_suites`` folder of a plugin's config directory (``pkg://package.sub`` or
+    ``file://path``, as ``register_config_dirs`` returns them), or None where it names no folder."""
+    if config_dir.startswith("pkg://"):
+        package, _, sub = config_dir[len("pkg://"):].partition("/")
+        try:
+            root = Path(str(files(package)))
+        except (ModuleNotFoundError, TypeError):
+            return None
+        return root / sub / "bench_suites" if sub else root / "bench_suites"
+    if config_dir.startswith("file://"):
+        return Path(config_dir[len("file://"):]) / "bench_suites"
+    return None
 
 
-def suite_path(name_or_path: str) -> Path:
-    """The file of a built-in suite's name or of a user's path.
+def builtin_suites(registry: Registry | None = None) -> dict[str, Path]:
+    """The suites that have names: coopt's own (``conf/bench_suites``) and, with ``registry``, those a
+    plugin ships in the ``bench_suites/`` folder of a config directory it registers
+    (``register_config_dirs``).
 
     Raises:
-        UnknownComponentError: Neither a file nor a built-in suite (with "Did you mean").
+        ConfigError: Two suites of the same name (naming both files).
+    """
+    folders = [builtin_dir()]
+    if registry is not None:
+        folders += [f for f in map(_suite_folder, registry.config_dirs()) if f is not None]
+    suites: dict[str, Path] = {}
+    for folder in folders:
+        for path in sorted(folder.glob("*.yaml")) if folder.is_dir() else []:
+            if path.stem in suites and suites[path.stem].resolve() != path.resolve():
+                raise ConfigError(
+                    f"Two benchmark suites are named '{path.stem}': '{suites[path.stem]}' and '{path}'. Rename "
+                    "one of the files (a suite's name is its file name), or run either by its path."
+                )
+            suites[path.stem] = path
+    return suites
+
+
+def suite_path(name_or_path: str, registry: Registry | None = None) -> Path:
+    """The file of a named suite (see :func:`builtin_suites`) or of a user's path.
+
+    Raises:
+        UnknownComponentError: Neither a file nor a named suite (with "Did you mean").
     """
     path = Path(name_or_path)
     if path.is_file():
         return path
-    builtin = builtin_suites()
-    if name_or_path in builtin:
-        return builtin[name_or_path]
+    named = builtin_suites(registry)
+    if name_or_path in named:
+        return named[name_or_path]
     if path.suffix in (".yaml", ".yml") or len(path.parts) > 1:
-        raise ConfigError(f"The suite file '{path}' does not exist. Built-in suites: {', '.join(builtin)}.")
-    raise unknown_name("benchmark suite", name_or_path, builtin,
-                       "Give a built-in suite's name or the path of a suite file (docs/bench.md).")
+        raise ConfigError(f"The suite file '{path}' does not exist. Named suites: {', '.join(named)}.")
+    raise unknown_name("benchmark suite", name_or_path, named,
+                       "Give a suite's name or the path of a suite file (docs/bench.md).")
 
 
 def load_suite(name_or_path: str, registry: Registry, checked: Callable[[str], bool] | None = None) -> Suite:
     """Read and validate a suite (a built-in name or a path).
 
     Args:
-        name_or_path: A built-in suite's name (``smoke``) or the path of a YAML file.
+        name_or_path: A suite's name (``smoke``, or one a plugin ships) or the path of a YAML file.
         registry: The plugin registry, to check component names (and to find the applicable methods).
         checked: With ``methods: applicable``, the space keys whose applicable algorithms are looked
             for (default: all); the others get no methods (``--only space=...`` leaves them out).
@@ -199,7 +231,7 @@ def load_suite(name_or_path: str, registry: Registry, checked: Callable[[str], b
         UnknownComponentError: An unknown space, simulator, task, algorithm, trainer, distribution or
             budget, naming the entry and the valid names.
     """
-    path = suite_path(name_or_path)
+    path = suite_path(name_or_path, registry)
     try:
         data = yaml.safe_load(path.read_text())
     except (OSError, UnicodeDecodeError) as exc:

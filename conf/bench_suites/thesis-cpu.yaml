@@ -2,7 +2,7 @@
 # the measured throughput: docs/rl_results.md, docs/grammar_results.md, docs/beacons_results.md,
 # docs/soft_fem_results.md; the thesis itself ran 1-1.5B env steps per run):
 #   chapter 2: beacon placement on Map 1 (../shared/maps/map1.txt, relative to the repository root):
-#              the learned allocation against the handcrafted dense one and kNN inference;
+#              the learned allocation against the handcrafted dense and sparse ones, network and kNN;
 #   chapter 3: Walker and Ant on level ground, co-optimization against the default design (3 seeds),
 #              random designs, Bayesian optimization and CMA-ES (seed 0); Walker on the incline;
 #   chapter 4: N-LIMB against random designs on Gaps and Walls (2 seeds);
@@ -28,14 +28,17 @@ methods:
     seeds: [0, 1]
     overrides: [algorithm.warmup_steps=300000, algorithm.mode_steps=900000]
   random_designs: {algorithm: random_search, seeds: [0, 1], overrides: [algorithm.num_designs=20]}
-  # chapter 2: table 2.1's budget (2000 iterations, batch 256), annealed lambda
+  # chapter 2: the default budget (4000 iterations, batch 500; at 2000 x 256 the network is too weak
+  # to rank the allocations: docs/beacons_results.md), annealed lambda, kNN on every allocation too
   learned_allocation:
     algorithm: end_to_end
-    overrides: [distribution.lam_schedule=annealed, algorithm.knn=true, algorithm.iterations=2000,
-                algorithm.batch_size=256]
+    overrides: [distribution.lam_schedule=annealed, algorithm.knn=true]
   handcrafted_dense:
     algorithm: fixed_allocation
-    overrides: [algorithm.allocation=dense, algorithm.knn=true, algorithm.iterations=2000, algorithm.batch_size=256]
+    overrides: [algorithm.allocation=dense, algorithm.knn=true]
+  handcrafted_sparse:
+    algorithm: fixed_allocation
+    overrides: [algorithm.allocation=sparse, algorithm.knn=true]
   # A database, not a training budget.
   knn: {algorithm: knn, equal_budget: false, overrides: [algorithm.allocation=dense]}
   # chapter 5: coopt_cpu's schedule at 12,000 env steps
@@ -69,7 +72,7 @@ spaces:
   beacons_map1:
     space: beacon_grid
     overrides: [space.map=../shared/maps/map1.txt]
-    methods: [learned_allocation, handcrafted_dense, knn]
+    methods: [learned_allocation, handcrafted_dense, handcrafted_sparse, knn]
     evaluation: null
   crawler:
     space: soft_crawler

@@ -12,7 +12,8 @@ check of the contract against your component::
 :class:`ControllerTrainerContract` and :class:`AlgorithmContract` check what a resumable run needs
 of a trainer and of an algorithm (state round trips, seeding, resume equality); the helpers of
 :mod:`coopt_core.testing.checks` (:func:`assert_same_state`, :class:`EpisodeCounter`, ...) serve
-tests of their own.
+tests of their own; :mod:`coopt_core.testing.fingerprints` checks a device path against recorded CPU
+numbers and across devices.
 """
 
 from coopt_core.testing.algorithm_contracts import AlgorithmContract, resume_matches_uninterrupted

@@ -5,13 +5,12 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
 import pytest
-import torch
 
 from coopt_core.config import compose_run_config
 from coopt_core.registry import Registry
 from coopt_core.runner import Run
+from coopt_core.testing.fingerprints import assert_fingerprint, needs_cuda
 
 # Recorded on CPU at the commit before the device setting existed (d61c5d0), with fingerprint() below.
 PINNED: dict[str, list[float]] = {
@@ -58,15 +57,11 @@ def fingerprint(registry: Registry, run_dir: Path, map_path: Path, *overrides: s
 @pytest.mark.parametrize("overrides", [(), ("device=cpu", "algorithm.device=cpu")], ids=["run-device", "cpu"])
 def test_cpu_numbers_are_those_before_devices_existed(registry, tmp_path, room_map, overrides):
     got = fingerprint(registry, tmp_path / "run", room_map, *overrides)
-    assert got.keys() == PINNED.keys()
-    for key in PINNED:
-        np.testing.assert_allclose(got[key], PINNED[key], rtol=1e-9, atol=0, err_msg=key)
+    assert_fingerprint(got, PINNED)
 
 
-@pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device is visible to torch "
-                    f"(torch.version.cuda={torch.version.cuda}): the CUDA path is checked where one is")
+@needs_cuda
 def test_cuda_gives_the_cpu_numbers_within_float_tolerance(registry, tmp_path, room_map):
     cpu = fingerprint(registry, tmp_path / "cpu", room_map, "device=cpu")
     cuda = fingerprint(registry, tmp_path / "cuda", room_map, "device=cuda")
-    for key in cpu:
-        np.testing.assert_allclose(cuda[key], cpu[key], rtol=1e-3, atol=1e-4, err_msg=key)
+    assert_fingerprint(cuda, cpu, rtol=1e-3, atol=1e-4)

@@ -12,6 +12,8 @@ from coopt_grammar.space import GrammarDesignSpace, HexapodGrammarSpace
 from coopt_grammar.testing import TINY
 from coopt_grammar.transformer_policy import MorphologyTransformerPolicy, build_layout
 
+from coopt_core.testing.fingerprints import assert_fingerprint, needs_cuda
+
 pytest.importorskip("coopt_robot")
 
 # Recorded on CPU at the commit before the device setting existed (d61c5d0), with fingerprint() below.
@@ -76,19 +78,15 @@ def fingerprint(device: str | None = None) -> dict[str, list[float]]:
 
 def test_cpu_numbers_are_those_before_devices_existed():
     got = fingerprint()
-    assert got.keys() == PINNED.keys()
-    for key in PINNED:
-        np.testing.assert_allclose(got[key], PINNED[key], rtol=1e-9, atol=0, err_msg=key)
+    assert_fingerprint(got, PINNED)
 
 
 def test_device_cpu_gives_identical_numbers():
     assert fingerprint("cpu") == fingerprint()
 
 
-@pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device is visible to torch "
-                    f"(torch.version.cuda={torch.version.cuda}): the CUDA path is checked where one is")
+@needs_cuda
 def test_cuda_gives_the_cpu_numbers_within_float_tolerance():
     cpu, cuda = fingerprint("cpu"), fingerprint("cuda")
     assert cuda["designs"] == cpu["designs"]  # the same draws from the same CPU generator
-    for key in cpu:
-        np.testing.assert_allclose(cuda[key], cpu[key], rtol=1e-4, atol=1e-5, err_msg=key)
+    assert_fingerprint(cuda, cpu, rtol=1e-4, atol=1e-5)

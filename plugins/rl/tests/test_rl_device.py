@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 import torch
 from coopt_rl.gym_env import GymBatchEnv
 from coopt_rl.policy import GaussianMLPPolicy
@@ -12,6 +11,7 @@ from rl_toys import SMALL_PPO, PointMass, make_ctx
 
 from coopt_core.algorithms import CoOptimization
 from coopt_core.batch import BatchStep, DesignBatchEnv
+from coopt_core.testing.fingerprints import assert_fingerprint, needs_cuda
 
 # Recorded on CPU at the commit before the device setting existed (d61c5d0), with fingerprint() below.
 PINNED: dict[str, list[float]] = {
@@ -78,9 +78,7 @@ def fingerprint(tmp_path, device: str | None = None, **component_devices: str | 
 
 def test_cpu_numbers_are_those_before_devices_existed(tmp_path):
     got = fingerprint(tmp_path)
-    assert got.keys() == PINNED.keys()
-    for key in PINNED:
-        np.testing.assert_allclose(got[key], PINNED[key], rtol=1e-9, atol=0, err_msg=key)
+    assert_fingerprint(got, PINNED)
 
 
 def test_device_cpu_and_the_run_device_give_identical_numbers(tmp_path):
@@ -88,14 +86,11 @@ def test_device_cpu_and_the_run_device_give_identical_numbers(tmp_path):
     assert fingerprint(tmp_path, device="cpu", trainer="cpu", distribution=None) == default
 
 
-@pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device is visible to torch "
-                    f"(torch.version.cuda={torch.version.cuda}): the CUDA path is checked where one is")
+@needs_cuda
 def test_cuda_gives_the_cpu_numbers_within_float_tolerance(tmp_path):
     cpu = fingerprint(tmp_path, device="cpu")
     cuda = fingerprint(tmp_path, device="cuda")
-    assert cuda.keys() == cpu.keys()
-    for key in cpu:
-        np.testing.assert_allclose(cuda[key], cpu[key], rtol=2e-3, atol=2e-3, err_msg=key)
+    assert_fingerprint(cuda, cpu, rtol=2e-3, atol=2e-3)
 
 
 class _TensorBatch(DesignBatchEnv):

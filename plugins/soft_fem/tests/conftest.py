@@ -1,9 +1,12 @@
 import os
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
+sys.path.insert(0, str(Path(__file__).parent))  # soft_toys
 
 TINY_LEG = {"n_chambers": 1, "chamber_length": 10.0}
 

@@ -1,6 +1,5 @@
 """Simulator/env conformance (tiny cached reduction), SAC learning on a toy, expert baseline, plugin."""
 
-import gymnasium as gym
 import numpy as np
 import pytest
 import torch
@@ -11,11 +10,11 @@ from coopt_soft_fem.simulator import SoftFemSimulator
 from coopt_soft_fem.space import BASELINE, SoftCrawlerSpace
 from coopt_soft_fem.task import CrawlTask
 from omegaconf import OmegaConf
+from soft_toys import BanditSim
 
 from coopt_core.errors import ConfigError, IncompatibleComponentsError
 from coopt_core.registry import Registry
 from coopt_core.run_context import RunContext
-from coopt_core.simulator import EpisodicSimulator
 from coopt_core.testing import EpisodicSimulatorContract, PluginContract
 
 TINY_LEG = {"n_chambers": 1, "chamber_length": 10.0}  # same as conftest.TINY_LEG
@@ -150,31 +149,6 @@ def test_expert_gait_moves_and_sweeps(tiny_cache, tmp_path):
 
 # -- SAC on a toy problem with a known optimum --------------------------------------------------
 
-class Bandit(gym.Env):
-    """5 steps; reward -(a - target)^2 / 2025 summed, target depends on the design's slot 0."""
-
-    def __init__(self, design):
-        self.target = np.array([80.0, 10.0, 45.0]) if design[0] else np.array([10.0, 80.0, 45.0])
-        self.observation_space = gym.spaces.Box(-1, 1, (12,), np.float32)
-        self.action_space = gym.spaces.Box(0.0, 90.0, (3,), np.float32)
-
-    def reset(self, seed=None, options=None):
-        super().reset(seed=seed)
-        self.t = 0
-        return np.zeros(12, np.float32), {}
-
-    def step(self, a):
-        self.t += 1
-        r = -float(np.sum((np.asarray(a) - self.target) ** 2)) / 2025.0
-        return np.zeros(12, np.float32), r, False, self.t >= 5, {}
-
-
-class BanditSim(EpisodicSimulator):
-    accepts = ("soft_crawler",)
-    name = "bandit"
-
-    def _make_env(self, space, design, task, seed):
-        return Bandit(design)
 
 
 def _ctx(tmp_path, sim, task, seed=0):

@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
-import gymnasium as gym
 import numpy as np
-import pytest
 import torch
 from coopt_soft_fem.space import SoftCrawlerSpace
 from coopt_soft_fem.task import CrawlTask
 from omegaconf import OmegaConf
+from soft_toys import BanditSim
 
 from coopt_core.registry import Registry
 from coopt_core.run_context import RunContext
-from coopt_core.simulator import EpisodicSimulator
+from coopt_core.testing.fingerprints import assert_fingerprint, needs_cuda
 
 # Recorded on CPU at the commit before the device setting existed (d61c5d0), with fingerprint() below.
 PINNED: dict[str, list[float]] = {
@@ -38,31 +37,6 @@ PINNED: dict[str, list[float]] = {
 }
 
 
-class _Bandit(gym.Env):
-    """5 steps; reward -(a - target)^2 / 2025 summed; the target depends on the design's slot 0."""
-
-    def __init__(self, design):
-        self.target = np.array([80.0, 10.0, 45.0]) if design[0] else np.array([10.0, 80.0, 45.0])
-        self.observation_space = gym.spaces.Box(-1, 1, (12,), np.float32)
-        self.action_space = gym.spaces.Box(0.0, 90.0, (3,), np.float32)
-
-    def reset(self, seed=None, options=None):
-        super().reset(seed=seed)
-        self.t = 0
-        return np.zeros(12, np.float32), {}
-
-    def step(self, a):
-        self.t += 1
-        r = -float(np.sum((np.asarray(a) - self.target) ** 2)) / 2025.0
-        return np.zeros(12, np.float32), r, False, self.t >= 5, {}
-
-
-class _BanditSim(EpisodicSimulator):
-    accepts = ("soft_crawler",)
-    name = "bandit"
-
-    def _make_env(self, space, design, task, seed):
-        return _Bandit(design)
 
 
 def fingerprint(tmp_path, device: str | None = None, **component_devices: str | None) -> dict[str, list[float]]:
@@ -81,7 +55,7 @@ def fingerprint(tmp_path, device: str | None = None, **component_devices: str | 
            "distribution": node("gibbs", "distribution", decay_start=40, decay_end=200)}
     space, task = SoftCrawlerSpace(), CrawlTask(episode_seconds=2.0)
     space.name, task.name = "soft_crawler", "crawl"
-    ctx = RunContext(cfg=OmegaConf.create(cfg), space=space, simulator=_BanditSim(), task=task, seed=5,
+    ctx = RunContext(cfg=OmegaConf.create(cfg), space=space, simulator=BanditSim(), task=task, seed=5,
                      np_rng=np.random.default_rng(5), torch_gen=torch.Generator().manual_seed(5), run_dir=tmp_path,
                      registry=Registry(plugins=[coopt_soft_fem.plugin], load_entry_points=False))
     if device is not None:
@@ -109,9 +83,7 @@ def fingerprint(tmp_path, device: str | None = None, **component_devices: str | 
 
 def test_cpu_numbers_are_those_before_devices_existed(tmp_path):
     got = fingerprint(tmp_path)
-    assert got.keys() == PINNED.keys()
-    for key in PINNED:
-        np.testing.assert_allclose(got[key], PINNED[key], rtol=1e-9, atol=0, err_msg=key)
+    assert_fingerprint(got, PINNED)
 
 
 def test_device_cpu_and_the_run_device_give_identical_numbers(tmp_path):
@@ -119,11 +91,8 @@ def test_device_cpu_and_the_run_device_give_identical_numbers(tmp_path):
     assert fingerprint(tmp_path, device="cpu", trainer="cpu", distribution=None) == default
 
 
-@pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device is visible to torch "
-                    f"(torch.version.cuda={torch.version.cuda}): the CUDA path is checked where one is")
+@needs_cuda
 def test_cuda_gives_the_cpu_numbers_within_float_tolerance(tmp_path):
     cpu = fingerprint(tmp_path, device="cpu")
     cuda = fingerprint(tmp_path, device="cuda")
-    assert cuda.keys() == cpu.keys()
-    for key in cpu:
-        np.testing.assert_allclose(cuda[key], cpu[key], rtol=2e-3, atol=2e-3, err_msg=key)
+    assert_fingerprint(cuda, cpu, rtol=2e-3, atol=2e-3)

@@ -95,6 +95,10 @@ def test_a_suite_runs_skips_resumes_filters_and_refuses_unequal_budgets(tiny) ->
     # runs the new ones.
     missing = out / "pendulum_arm" / "default_design" / "seed1"
     shutil.rmtree(missing)
+    res = cli("bench", str(suite), "--out", str(out), "--report")  # the finished runs' leaderboard; no run
+    assert res.returncode == 0 and "3 of 4 run(s) finished" in res.stdout, res.stderr[-3000:]
+    board = {r["method"]: r for r in csv.DictReader((out / "leaderboard.csv").open())}
+    assert board["default_design"]["runs"] == "1" and board["coopt"]["runs"] == "2" and not missing.exists()
     args = ["bench", str(suite), "--out", str(out), "--only", "method=default*", "hydra/launcher=basic"]
     res = cli(*args, "--dry-run")
     assert res.returncode == 0, res.stderr[-3000:]

@@ -33,6 +33,9 @@ def parser() -> argparse.ArgumentParser:
                    help="run only the runs that match (keys space, method, seed; repeat for 'or'), "
                         "e.g. --only space=hopper,method=coopt")
     p.add_argument("--dry-run", action="store_true", help="print the runs and their state; run nothing")
+    p.add_argument("--report", action="store_true",
+                   help="write the leaderboard and plots from the runs that have finished; run nothing (e.g. "
+                        "while a cluster runs the suite)")
     p.add_argument("--budget-tolerance", type=float, default=0.01, metavar="FRACTION",
                    help="how far the budgets the methods of a space spent may differ, as a fraction of the "
                         "smallest (default 0.01: a rollout's overshoot)")
@@ -58,11 +61,18 @@ def cmd_bench(args: list[str]) -> int:
             print(f"[{run.state}] {run.command()}")
         print(f"{len(runs)} run(s) of suite '{suite.name}' in {out}")
         return 0
+    from coopt_core.compare import warn
+
+    if ns.report:
+        problems = write_results(suite, runs, out, ns.budget_tolerance)
+        print(f"[bench] {sum(r.state == 'finished' for r in runs)} of {len(runs)} run(s) finished; leaderboard: "
+              f"{out / 'leaderboard.md'}")
+        if problems:
+            warn("unequal budgets: " + " ".join(problems))
+        return 0
     start = time.perf_counter()
     failures, warnings = run_suite(runs, out)
     problems = write_results(suite, runs, out, ns.budget_tolerance)
-    from coopt_core.compare import warn
-
     for line in warnings:
         warn(line)
     print(f"[bench] {sum(r.state == 'finished' for r in runs)} of {len(runs)} run(s) finished "

@@ -217,3 +217,45 @@ def test_a_plugin_ships_a_suite_in_its_config_directory(cli) -> None:
     with pytest.raises(ConfigError, match="Two benchmark suites are named 'smoke'") as err:
         builtin_suites(Clash())  # type: ignore[arg-type]
     assert str(cli.cwd / "bench_suites" / "smoke.yaml") in str(err.value)
+
+
+APPLICABLE_WITH_OVERRIDES = """\
+methods: applicable
+spaces:
+  all: null
+  arm:
+    space: pendulum_arm
+    methods:
+      fixed_design: [algorithm.total_steps=1000]
+"""
+
+
+def test_all_spaces_beside_an_entry_and_overrides_for_applicable_algorithms(example_registry, tmp_path) -> None:
+    """``all`` beside explicit entries adds every other registered space; a space's overrides for some of
+    its applicable algorithms reach only those; methods with ``algorithm.*`` overrides are multiruns of
+    their own (Hydra composes a multirun without its swept groups)."""
+    from coopt_core.bench.runs import multirun_args, plan_runs, sweeps
+    from coopt_core.bench.suite import load_suite
+    from coopt_core.errors import ConfigError, CooptError
+    from coopt_core.registry import get_registry
+
+    path = tmp_path / "suite.yaml"
+    path.write_text(APPLICABLE_WITH_OVERRIDES)
+    suite = load_suite(str(path), example_registry)
+    assert "pendulum_arm" not in suite.spaces and set(suite.spaces) >= {"arm"}  # 'arm' is the pendulum arm
+    arm = suite.spaces["arm"]
+    assert arm.methods["fixed_design"] == ("algorithm.total_steps=1000",) and arm.methods["coopt"] == ()
+    batches = sweeps([r for r in plan_runs(suite, tmp_path / "out") if r.space == "arm"])
+    together = [b for b in batches if len({r.algorithm for r in b}) > 1]
+    assert len(together) == 1 and {r.algorithm for r in together[0]} >= {"coopt", "random_search"}
+    assert "fixed_design" not in {r.algorithm for r in together[0]}
+    alone = next(b for b in batches if b[0].algorithm == "fixed_design")
+    assert "+algorithm=fixed_design" in multirun_args(alone, tmp_path / "out")
+
+    path.write_text(APPLICABLE_WITH_OVERRIDES.replace("fixed_design:", "fixed_desing:"))
+    with pytest.raises(CooptError, match="spaces.arm.methods.fixed_desing: Unknown algorithm 'fixed_desing'"):
+        load_suite(str(path), example_registry)
+    path.write_text(APPLICABLE_WITH_OVERRIDES.replace("fixed_design:", "knn:"))  # the beacons' algorithm
+    with pytest.raises(ConfigError, match="spaces.arm.methods.knn: algorithm 'knn' does not accept space "
+                                          "'pendulum_arm'; the ones that do: .*fixed_design"):
+        load_suite(str(path), get_registry(), lambda key: key == "arm")

@@ -11,4 +11,15 @@ evaluation: null
 # the leaderboard flags a space whose methods differ, and the suite does not fail on it.
 equal_budget: false
 methods: applicable
-spaces: all
+spaces:
+  all: null
+  # An env step of the FEM crawler is a second of simulated time: the generic algorithms get
+  # soft_coopt's smoke budget (24 env steps) instead of the rigid bodies' 4,096.
+  soft_crawler:
+    methods:
+      coopt: [algorithm.total_steps=24, algorithm.steps_per_iter=12, algorithm.designs_per_iter=4,
+              algorithm.eval_episodes=1]
+      fixed_design: [algorithm.total_steps=24, algorithm.steps_per_iter=12, algorithm.envs=4,
+                     algorithm.eval_episodes=1]
+      random_search: [algorithm.total_steps=24, algorithm.steps_per_iter=12, algorithm.envs=4,
+                      algorithm.eval_episodes=1]

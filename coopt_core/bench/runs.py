@@ -154,14 +154,16 @@ def _groups(runs: list[RunSpec]) -> dict[tuple[str, str], list[RunSpec]]:
 def sweeps(runs: list[RunSpec]) -> list[list[RunSpec]]:
     """The new runs as multiruns: one per (space, method) and its new seeds, except that the methods of a
     space that are named after their algorithm and have the same other overrides and the same new seeds
-    are one multirun over ``+algorithm=a,b,...``, which the launcher runs side by side."""
+    are one multirun over ``+algorithm=a,b,...``, which the launcher runs side by side (unless they
+    set ``algorithm.*`` keys: Hydra composes a multirun's config without its swept groups first, and a
+    key of a group that is not there yet cannot be overridden)."""
     batches: dict[tuple[object, ...], list[RunSpec]] = {}
     new = [r for r in runs if r.state == "new"]
     for (space, method), group in _groups(new).items():
         first = group[0]
         seeds = tuple(r.seed for r in group)
-        if method == first.algorithm:
-            rest = tuple(o for o in first.overrides if o != f"+algorithm={first.algorithm}")
+        rest = tuple(o for o in first.overrides if o != f"+algorithm={first.algorithm}")
+        if method == first.algorithm and not any(o.lstrip("+~").startswith("algorithm.") for o in rest):
             key: tuple[object, ...] = ("algorithms", space, rest, seeds)
         else:
             key = ("method", space, method, seeds)

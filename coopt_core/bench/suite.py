@@ -18,7 +18,9 @@ Hydra overrides), seeds, a budget and the fresh-episode evaluation::
         methods: [coopt, default_design, random_designs]   # default: every method
 
 ``methods: applicable`` gives every space one method per registered algorithm whose components accept
-it (:func:`applicable_algorithms`); ``spaces: all`` names every registered design space. Every key is
+it (:func:`applicable_algorithms`), and a space may then give overrides for some of them
+(``methods: {coopt: [algorithm.total_steps=24]}``); ``spaces: all`` names every registered design
+space, and ``all`` as a key beside explicit entries every space they do not name. Every key is
 checked (unknown keys with "Did you mean"), and so is every component name, through the registry.
 """
 
@@ -246,6 +248,8 @@ class _Reader:
 
     def __init__(self, path: Path, registry: Registry, checked: Callable[[str], bool] | None = None) -> None:
         self.path, self.registry, self.checked = path, registry, checked
+        self.applicable_overrides: dict[str, dict[str, tuple[str, ...]]] = {}
+        """With ``methods: applicable``: per space key, its overrides for some applicable algorithms."""
 
     def error(self, where: str, message: str) -> ConfigError:
         return ConfigError(f"In the suite file '{self.path}', {where}: {message}")
@@ -353,8 +357,7 @@ class _Reader:
         )
         if methods is None:  # methods: applicable
             if "methods" in data:
-                raise self.error(f"{where}.methods", "the suite's methods are 'applicable' (every algorithm that "
-                                                     "accepts the space), so a space cannot name its own.")
+                self.applicable_overrides[key] = self.algorithm_overrides(data["methods"], f"{where}.methods")
             return entry
         entry.methods.update(self.space_methods(data.get("methods"), where, methods))
         return entry
@@ -373,6 +376,34 @@ class _Reader:
                 raise self.error(f"{where}.methods", f"unknown method '{name}'.{did_you_mean(str(name), methods)} "
                                                      f"The suite's methods: {', '.join(methods)}.")
             out[str(name)] = self.overrides(extra, f"{where}.methods.{name}")
+        return out
+
+    def algorithm_overrides(self, value: Any, where: str) -> dict[str, tuple[str, ...]]:
+        """With ``methods: applicable``: a space's overrides for some of its applicable algorithms."""
+        if not isinstance(value, Mapping) or not value:
+            raise self.error(where, "the suite's methods are 'applicable' (every algorithm that accepts the space), "
+                                    "so a space gives only overrides for some of them: a mapping of algorithm to "
+                                    f"overrides, e.g. {{coopt: [algorithm.total_steps=48]}}; got {value!r}.")
+        return {str(self.component("algorithm", name, f"{where}.{name}")): self.overrides(extra, f"{where}.{name}")
+                for name, extra in value.items()}
+
+    def spaces_of(self, value: Any) -> dict[Any, Any]:
+        """The ``spaces`` mapping, with ``all`` (alone, or as a key beside explicit entries) expanded to
+        every registered space that no explicit entry names."""
+        if value == ALL_SPACES:
+            value = {ALL_SPACES: None}
+        if not isinstance(value, Mapping) or not value:
+            raise self.error("spaces", f"expected a mapping of space entries, or '{ALL_SPACES}'; got {value!r}.")
+        if ALL_SPACES not in value:
+            return dict(value)
+        named = {entry.get("space", key) if isinstance(entry, Mapping) else key
+                 for key, entry in value.items() if key != ALL_SPACES}
+        out: dict[Any, Any] = {}
+        for key, entry in value.items():
+            if key == ALL_SPACES:
+                out.update({name: entry for name in self.registry.names("space") if name not in named})
+            else:
+                out[key] = entry
         return out
 
     def suite(self, data: Any) -> Suite:
@@ -394,13 +425,8 @@ class _Reader:
                 raise self.error("methods", f"expected a mapping of method names to methods, or '{APPLICABLE}'; got "
                                             f"{top['methods']!r}.")
             methods = {self.name(n, f"methods.{n}"): self.method(str(n), v) for n, v in top["methods"].items()}
-        spaces_value = top["spaces"]
-        if spaces_value == ALL_SPACES:
-            spaces_value = {name: None for name in self.registry.names("space")}
-        if not isinstance(spaces_value, Mapping) or not spaces_value:
-            raise self.error("spaces", f"expected a mapping of space entries, or '{ALL_SPACES}'; got {spaces_value!r}.")
         spaces = {self.name(k, f"spaces.{k}"): self.space(str(k), v, suite_keys, methods)
-                  for k, v in spaces_value.items()}
+                  for k, v in self.spaces_of(top["spaces"]).items()}
         equal = top.get("equal_budget", True)
         if not isinstance(equal, bool):
             raise self.error("equal_budget", f"expected true or false; got {equal!r}.")
@@ -412,9 +438,16 @@ class _Reader:
             for entry in spaces.values():
                 if self.checked is not None and not self.checked(entry.key):
                     continue
-                for algorithm in applicable_algorithms(entry, suite.overrides, self.registry):
+                applicable = applicable_algorithms(entry, suite.overrides, self.registry)
+                extras = self.applicable_overrides.get(entry.key, {})
+                refused = sorted(set(extras) - set(applicable))
+                if refused:
+                    raise self.error(f"spaces.{entry.key}.methods.{refused[0]}",
+                                     f"algorithm '{refused[0]}' does not accept space '{entry.space}'; the ones "
+                                     f"that do: {', '.join(applicable) or '(none)'}.")
+                for algorithm in applicable:
                     methods.setdefault(algorithm, Method(name=algorithm, algorithm=algorithm))
-                    entry.methods[algorithm] = ()
+                    entry.methods[algorithm] = extras.get(algorithm, ())
         suite.methods, suite.spaces = methods, spaces
         return suite
 

@@ -19,6 +19,7 @@ budget: smoke
 seeds: [0, 1]
 overrides: [threads=1, progress=false, checkpoint_every=1]
 evaluation: {seed: 1000, episodes: 2}
+columns: [distribution_entropy, budget_used.iterations]
 methods:
   coopt: {algorithm: coopt, overrides: [algorithm.total_steps=1024, algorithm.steps_per_iter=512]}
   default_design: {algorithm: fixed_design, overrides: [algorithm.total_steps=1024, algorithm.steps_per_iter=512]}
@@ -62,10 +63,18 @@ def test_a_suite_runs_skips_resumes_filters_and_refuses_unequal_budgets(tiny) ->
         scores = [float(x) for x in row["scores"].split(";")]
         assert float(row["mean"]) == pytest.approx(sum(scores) / 2, rel=1e-6)
         assert row["fresh_mean"] and row["wall_time_s"] and row["budget_unit"] == "env steps"
+    from coopt_core.bench.results import _lookup
+
+    assert _lookup({"knn": {"fail_0.1": 0.5, "k": 20}}, "knn.fail_0.1".split(".")) == 0.5
+    by_method = {r["method"]: r for r in board}  # the suite's columns: summary keys, mean ± std over seeds
+    assert float(by_method["coopt"]["budget_used.iterations_mean"]) == 1.0  # one CEM generation
+    assert by_method["coopt"]["distribution_entropy_mean"] and not by_method["default_design"]["distribution_entropy_mean"]
+    assert {r["budget_used.iterations"] for r in csv.DictReader((out / "runs.csv").open())} == {"1.0"}
     ranks = list(csv.DictReader((out / "ranks.csv").open()))
     assert sorted(r["pendulum_arm"] for r in ranks) == ["1", "2"]
     md = (out / "leaderboard.md").read_text()
     assert "## pendulum_arm" in md and "Unequal budgets" not in md and "(s1)" in md
+    assert "| distribution_entropy mean ± std | budget_used.iterations mean ± std |" in md
     curves = out / "curves_pendulum_arm.png"
     assert curves.stat().st_size > 5000 and (out / "pendulum_arm" / "compare.md").exists()
 
@@ -138,6 +147,8 @@ BAD_SUITES = {
     "seed key": ("methods:\n  a: {algorithm: coopt, overrides: [seed=3]}\nspaces:\n  hopper: {}\n",
                  ["'seed=3' sets 'seed'"]),
     "seeds": ("seeds: [0, -1]\nmethods:\n  a: {algorithm: coopt}\nspaces:\n  hopper: {}\n", ["seeds", "-1"]),
+    "columns": ("columns: knn.rmse\nmethods:\n  a: {algorithm: coopt}\nspaces:\n  hopper: {}\n",
+                ["columns: expected a list of summary.json keys"]),
 }
 
 

@@ -64,16 +64,20 @@ spaces:
     sim: mujoco
     overrides: [algorithm.total_steps=3000000, task.terrain=gaps]
     methods: [nlimb, random_designs]
+    columns: [distribution_entropy]
   hexapod_walls:
     space: hexapod_grammar
     sim: mujoco
     overrides: [algorithm.total_steps=3000000, task.terrain=walls]
     methods: [nlimb, random_designs]
+    columns: [distribution_entropy]
   beacons_map1:
     space: beacon_grid
     overrides: [space.map=../shared/maps/map1.txt]
     methods: [learned_allocation, handcrafted_dense, handcrafted_sparse, knn]
     evaluation: null
+    # table 2.1's columns: kNN inference on the same allocation, the beacons, the worst case, failures
+    columns: [knn.rmse, beacons, network.worst_rmse, network.fail_0.1]
   crawler:
     space: soft_crawler
     overrides: []

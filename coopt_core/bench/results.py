@@ -45,11 +45,32 @@ class RunResult:
     def score(self) -> float:
         return float(self.summary.get("best_score", math.nan))
 
+    def value(self, key: str) -> float:
+        """The number at ``key`` of ``summary.json`` (dotted for nested keys; a key that itself holds a
+        dot, such as ``fail_0.1``, is found too), nan where there is none."""
+        node = _lookup(self.summary, key.split("."))
+        return float(node) if isinstance(node, (int, float)) and not isinstance(node, bool) else math.nan
+
     @property
     def budget(self) -> tuple[str, int, int]:
         """``(unit, done, total)`` from ``summary.json``'s ``budget_used``."""
         used = self.summary.get("budget_used") or {}
         return str(used.get("unit", "?")), int(used.get("done", -1)), int(used.get("total", -1))
+
+
+def _lookup(node: Any, parts: list[str]) -> Any:
+    """The value at the dotted path ``parts`` below ``node``, the longest key first; None if absent."""
+    if not parts:
+        return node
+    if not isinstance(node, dict):
+        return None
+    for i in range(len(parts), 0, -1):
+        key = ".".join(parts[:i])
+        if key in node:
+            found = _lookup(node[key], parts[i:])
+            if found is not None:
+                return found
+    return None
 
 
 @dataclass
@@ -78,6 +99,10 @@ class Row:
     def fresh(self) -> tuple[float, float]:
         """Mean and std of the fresh-episode scores (nan without any)."""
         return self._stats([r.fresh for r in self.runs if r.fresh is not None])
+
+    def stats_of(self, key: str) -> tuple[float, float]:
+        """Mean and std over seeds of a summary key (:meth:`RunResult.value`)."""
+        return self._stats([r.value(key) for r in self.runs])
 
     def mean_of(self, key: str) -> float:
         values = [float(r.summary[key]) for r in self.runs if isinstance(r.summary.get(key), (int, float))]
@@ -196,13 +221,16 @@ def write_results(suite: Suite, runs: list[RunSpec], out: Path, tolerance: float
                f"{'fresh-episode score' if by == 'fresh' else 'final score'}"
                + (f"; fresh: seed {evaluation.seed}, {evaluation.episodes} episodes" if evaluation else "") + ".", "",
                "| rank | method | algorithm | runs | score mean ± std | every seed | fresh mean ± std "
-               "| fresh, every seed | budget used | wall s/run | CPU s/run |",
-               "|---:|---|---|---:|---:|---|---:|---|---|---:|---:|"]
+               "| fresh, every seed | " + "".join(f"{c} mean ± std | " for c in entry.columns)
+               + "budget used | wall s/run | CPU s/run |",
+               "|---:|---|---|---:|---:|---|---:|---|" + "---:|" * len(entry.columns) + "---|---:|---:|"]
         for i, row in enumerate(space_rows, 1):
             fresh_runs = sum(r.fresh is not None for r in row.runs)
+            extra = "".join(f"{_pm(row.stats_of(c), sum(math.isfinite(r.value(c)) for r in row.runs))} | "
+                            for c in entry.columns)
             md.append(f"| {i} | {row.method} | {row.algorithm} | {len(row.runs)}/{row.planned} | "
                       f"{_pm(row.score, len(row.runs))} | {_seed_scores(row)} | {_pm(row.fresh, fresh_runs)} | "
-                      f"{_seed_scores(row, True) if evaluation else ''} | "
+                      f"{_seed_scores(row, True) if evaluation else ''} | {extra}"
                       f"{_budget(row)} | {_num(row.mean_of('wall_time_s'))} | {_num(row.mean_of('cpu_time_s'))} |")
             leaderboard.append({
                 "space": space, "rank": i, "ranked_by": by, "method": row.method, "algorithm": row.algorithm,
@@ -214,6 +242,8 @@ def write_results(suite: Suite, runs: list[RunSpec], out: Path, tolerance: float
                 "fresh_scores": ";".join(_num(r.fresh, 8) if r.fresh is not None else "" for r in row.runs),
                 "budget_unit": row.runs[0].budget[0], "budget_done": ";".join(str(r.budget[1]) for r in row.runs),
                 "wall_time_s": row.mean_of("wall_time_s"), "cpu_time_s": row.mean_of("cpu_time_s"),
+                **{f"{c}_{stat}": value for c in entry.columns
+                   for stat, value in zip(("mean", "std"), row.stats_of(c))},
             })
         curves = plot_curves(space, space_rows, out / f"curves_{space}.png")
         md += ["", f"![learning curves]({curves.name})" if curves else "(no training curves)", ""]
@@ -232,18 +262,19 @@ def write_results(suite: Suite, runs: list[RunSpec], out: Path, tolerance: float
            for r in rank_rows]
     _write_csv(out / "leaderboard.csv", leaderboard)
     _write_csv(out / "ranks.csv", rank_rows)
-    _write_csv(out / "runs.csv", [_run_row(r) for space_rows in rows.values() for row in space_rows for r in row.runs])
+    _write_csv(out / "runs.csv", [_run_row(r, suite.spaces[space].columns) for space, space_rows in rows.items()
+                                  for row in space_rows for r in row.runs])
     (out / "leaderboard.md").write_text("\n".join(md) + "\n")
     _compare_spaces(out, rows)
     return problems
 
 
-def _run_row(run: RunResult) -> dict[str, Any]:
+def _run_row(run: RunResult, columns: tuple[str, ...] = ()) -> dict[str, Any]:
     unit, done, total = run.budget
     return {"space": run.spec.space, "method": run.spec.method, "seed": run.spec.seed, "score": run.score,
-            "fresh": run.fresh, "budget_unit": unit, "budget_done": done, "budget_total": total,
-            "wall_time_s": run.summary.get("wall_time_s"), "cpu_time_s": run.summary.get("cpu_time_s"),
-            "run_dir": str(run.spec.run_dir)}
+            "fresh": run.fresh, **{c: run.value(c) for c in columns}, "budget_unit": unit, "budget_done": done,
+            "budget_total": total, "wall_time_s": run.summary.get("wall_time_s"),
+            "cpu_time_s": run.summary.get("cpu_time_s"), "run_dir": str(run.spec.run_dir)}
 
 
 def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:

@@ -41,13 +41,15 @@ from coopt_core.registry import Registry
 from coopt_core.resolution import budget_names
 from coopt_core.run_files import yaml_problem
 
-SUITE_KEYS = ("description", "budget", "seeds", "overrides", "evaluation", "equal_budget", "methods", "spaces")
+SUITE_KEYS = ("description", "budget", "seeds", "overrides", "evaluation", "equal_budget", "columns", "methods",
+              "spaces")
 METHOD_KEYS = ("algorithm", "trainer", "distribution", "overrides", "seeds", "equal_budget")
-SPACE_KEYS = ("space", "sim", "task", "budget", "overrides", "methods", "evaluation")
+SPACE_KEYS = ("space", "sim", "task", "budget", "overrides", "methods", "evaluation", "columns")
 EVALUATION_KEYS = ("seed", "episodes")
 APPLICABLE = "applicable"
 ALL_SPACES = "all"
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+_COLUMN = re.compile(r"^[A-Za-z_][\w.-]*$")
 _OVERRIDE = re.compile(r"^(\+\+|\+|~)?[A-Za-z_][\w.@/-]*(=.*)?$")
 
 
@@ -108,6 +110,8 @@ class SpaceEntry:
         overrides: Further Hydra overrides of its runs.
         methods: The methods run on it, each with overrides for this space only.
         evaluation: The fresh-episode evaluation of its runs, or None for none.
+        columns: Keys of ``summary.json`` (dotted for nested ones, e.g. ``knn.rmse``) that its
+            leaderboard shows beside the score, mean ± std over seeds.
     """
 
     key: str
@@ -118,6 +122,7 @@ class SpaceEntry:
     overrides: tuple[str, ...]
     methods: dict[str, tuple[str, ...]]
     evaluation: Evaluation | None
+    columns: tuple[str, ...] = ()
 
     def run_overrides(self) -> list[str]:
         """The space's overrides: its components, the budget, then its settings."""
@@ -282,6 +287,14 @@ class _Reader:
             raise type(exc)(f"In the suite file '{self.path}', {where}: {exc}") from None
         return name
 
+    def columns(self, value: Any, where: str) -> tuple[str, ...]:
+        if value is None:
+            return ()
+        if not isinstance(value, list) or not all(isinstance(v, str) and _COLUMN.match(v) for v in value):
+            raise self.error(where, "expected a list of summary.json keys, dotted for nested ones, such as "
+                                    f"[distribution_entropy, knn.rmse]; got {value!r}.")
+        return tuple(value)
+
     def overrides(self, value: Any, where: str) -> tuple[str, ...]:
         if value is None:
             return ()
@@ -354,6 +367,7 @@ class _Reader:
             budget=str(self.component("budget", data.get("budget", suite["budget"]), f"{where}.budget")),
             overrides=self.overrides(data.get("overrides"), f"{where}.overrides"),
             methods={}, evaluation=evaluation,
+            columns=tuple(dict.fromkeys((*suite["columns"], *self.columns(data.get("columns"), f"{where}.columns")))),
         )
         if methods is None:  # methods: applicable
             if "methods" in data:
@@ -418,7 +432,8 @@ class _Reader:
         if not isinstance(description, str):
             raise self.error("description", f"expected text; got {description!r}.")
         suite_keys = {"budget": self.component("budget", top.get("budget", "default"), "budget"),
-                      "evaluation": self.evaluation(top.get("evaluation"), "evaluation")}
+                      "evaluation": self.evaluation(top.get("evaluation"), "evaluation"),
+                      "columns": self.columns(top.get("columns"), "columns")}
         methods: dict[str, Method] | None = None
         if top["methods"] != APPLICABLE:
             if not isinstance(top["methods"], Mapping) or not top["methods"]:

@@ -5,7 +5,8 @@ in the components a space or simulator asks for by default, rewrites ``sys.argv`
 ``hydra.main`` function, so multirun, ``--help``, ``--cfg`` and ``--info`` keep working. Before Hydra
 makes a run directory, the run-level settings are checked and a directory that already holds a run is
 refused (:func:`check_before_start`). During a run, what the terminal shows is also written to the
-run's ``coopt.log`` (:func:`run_log`); Ctrl-C ends it with one line and exit code 130.
+run's ``coopt.log`` (:func:`run_log`); Ctrl-C ends it with one line and exit code 130, SIGTERM
+(a scheduler's stop) the same way with 143.
 """
 
 from __future__ import annotations
@@ -105,8 +106,8 @@ def _hydra_entry(cfg: DictConfig) -> None:
     typed = OmegaConf.to_container(hydra_cfg.overrides.task)  # as typed: ${...} stays unresolved
     command = "coopt run " + " ".join(str(o) for o in (typed if isinstance(typed, list) else []))
     code, message = execute_logged(cfg, run_dir, command, resume=False, label=str(run_dir) if _State.multirun else "")
-    if code == 130:
-        sys.exit(130)
+    if code in (130, 143):  # Ctrl-C, SIGTERM: the run has printed how far it got
+        sys.exit(code)
     if code != 0:
         _report_failure(run_dir, message, log_size, printed=True)
 
@@ -204,8 +205,8 @@ def execute_logged(cfg: DictConfig, run_dir: Path, command: str, resume: bool, l
         label: Put in error messages (a sweep job's directory).
 
     Returns:
-        ``(exit code, message)``: 0 when finished; 2 and the error after a user error; 130 and the
-        one line it printed after Ctrl-C.
+        ``(exit code, message)``: 0 when finished; 2 and the error after a user error; 130 (143) and
+        the one line it printed after Ctrl-C (SIGTERM).
     """
     from coopt_core.runner import Run, RunInterrupted
 
@@ -217,7 +218,7 @@ def execute_logged(cfg: DictConfig, run_dir: Path, command: str, resume: bool, l
             return exc.exit_code, str(exc)
         except RunInterrupted as exc:
             print(f"coopt: {exc}", file=sys.stderr)
-            return RunInterrupted.exit_code, str(exc)
+            return exc.exit_code, str(exc)
         assert result is not None
         print_result(run_dir, result)
         if resume:
@@ -378,8 +379,8 @@ def cmd_run(args: list[str]) -> int:
     try:
         _hydra_entry()
     except SystemExit as exc:
-        if exc.code == 130:
-            return 130  # Ctrl-C: the run has printed how far it got
+        if exc.code in (130, 143):
+            return int(exc.code)  # Ctrl-C, SIGTERM: the run has printed how far it got
         if exc.code not in (0, None) and (exc.code == 2 or not _State.task_started):
             return 2  # a CooptError in the run, or Hydra has printed why the config does not compose
         raise
@@ -643,13 +644,36 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CooptError as exc:
         print(f"coopt: error: {exc}", file=sys.stderr)
         return exc.exit_code
-    except KeyboardInterrupt as exc:  # Ctrl-C outside a run's iterations (a run says more itself)
-        print(f"coopt: {exc or 'interrupted.'}", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM outside a run's iterations (a run says more itself)
+        from coopt_core.runner import Terminated
+
+        print(f"coopt: {exc or ('terminated (SIGTERM).' if isinstance(exc, Terminated) else 'interrupted.')}",
+              file=sys.stderr)
+        return 143 if isinstance(exc, Terminated) else 130
+
+
+def _stop_on_sigterm() -> None:
+    """Make SIGTERM stop the command as Ctrl-C does (a one-line message, checkpoints kept), where it is
+    not ignored and this is the main thread."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return
+    if signal.getsignal(signal.SIGTERM) is signal.SIG_IGN:
+        return
+
+    def terminated(signum: int, frame: object) -> None:
+        from coopt_core.runner import Terminated
+
+        raise Terminated()
+
+    signal.signal(signal.SIGTERM, terminated)
 
 
 def console() -> None:
-    """The ``coopt`` console script."""
+    """The ``coopt`` console script (SIGTERM stops it as Ctrl-C does)."""
+    _stop_on_sigterm()
     sys.exit(main())
 
 

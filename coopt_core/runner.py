@@ -68,27 +68,39 @@ KEEP_ON_OVERWRITE = (".hydra", "coopt.log")
 """What ``overwrite=true`` leaves in place (Hydra's files of the new run, and the log it is writing)."""
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (a scheduler stopping or preempting the job, ``kill``), raised in the main thread by the
+    handler the ``coopt`` command installs, so that a run stops as it does on Ctrl-C (exit code 143)."""
+
+
 class RunInterrupted(KeyboardInterrupt):
-    """Ctrl-C during a run: says how far it got and how to continue (the CLI exits with code 130).
+    """Ctrl-C or SIGTERM during a run: says how far it got and how to continue (the CLI exits with code
+    130 after Ctrl-C, 143 after SIGTERM).
 
     Args:
         run_dir: The run directory.
         iteration: Iterations completed when the interruption came.
         checkpoint: The iteration of the last checkpoint, or None when there is none.
         finished: Whether the budget was spent (the interruption came while writing the results).
+        terminated: Whether SIGTERM stopped it (:class:`Terminated`) rather than Ctrl-C.
     """
 
     exit_code = 130
 
-    def __init__(self, run_dir: Path, iteration: int, checkpoint: int | None, finished: bool = False) -> None:
+    def __init__(self, run_dir: Path, iteration: int, checkpoint: int | None, finished: bool = False,
+                 terminated: bool = False) -> None:
         super().__init__(run_dir, iteration, checkpoint, finished)
         self.run_dir, self.iteration, self.checkpoint, self.finished = run_dir, iteration, checkpoint, finished
+        self.terminated = terminated
+        if terminated:
+            self.exit_code = 143
 
     def __str__(self) -> str:
+        how = "terminated (SIGTERM)" if self.terminated else "interrupted"
         if self.finished:
-            where = f"interrupted while writing the results of {self.iteration} iterations"
+            where = f"{how} while writing the results of {self.iteration} iterations"
         else:
-            where = f"interrupted at iteration {self.iteration + 1} ({self.iteration} done)"
+            where = f"{how} at iteration {self.iteration + 1} ({self.iteration} done)"
         saved = ("no checkpoint yet, so a resume starts it over" if self.checkpoint is None
                  else f"last checkpoint at iteration {self.checkpoint}")
         return f"{where}; {saved}; continue with 'coopt resume {self.run_dir}'."
@@ -264,8 +276,8 @@ class Run:
                                    cpu_seconds() - cpu_start)
             loggers.log_summary(summary, algo.progress()[0])
             summarized = True
-        except KeyboardInterrupt:
-            raise RunInterrupted(self.run_dir, iteration, checkpoint, finished) from None
+        except KeyboardInterrupt as exc:
+            raise RunInterrupted(self.run_dir, iteration, checkpoint, finished, isinstance(exc, Terminated)) from None
         finally:
             loggers.close(finished=summarized)
             engine.stop()

@@ -159,8 +159,11 @@ def test_eval_of_an_unfinished_run_warns_and_every_eval_file_records_progress(co
     assert progress["finished"] is True and progress["done"] >= progress["total"] == 32000
 
 
-# -- Ctrl-C ------------------------------------------------------------------------------------------
-def test_ctrl_c_is_one_line_exit_130_and_the_run_resumes_to_the_uninterrupted_end(cli, example_registry, tmp_path):
+# -- Ctrl-C and SIGTERM ------------------------------------------------------------------------------
+@pytest.mark.parametrize("signum, code, how", [(signal.SIGINT, 130, "interrupted"),
+                                               (signal.SIGTERM, 143, "terminated (SIGTERM)")], ids=["ctrl-c", "sigterm"])
+def test_ctrl_c_is_one_line_exit_130_and_the_run_resumes_to_the_uninterrupted_end(cli, example_registry, tmp_path,
+                                                                                   signum, code, how):
     args = [*SMOKE, "algorithm.total_steps=64000"]
     proc = subprocess.Popen([sys.executable, "-m", "coopt_core", "run", *args, "hydra.run.dir=stopped"], cwd=cli.cwd,
                             env=cli.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -169,15 +172,15 @@ def test_ctrl_c_is_one_line_exit_130_and_the_run_resumes_to_the_uninterrupted_en
     deadline = time.time() + 120
     while not (run / "checkpoints" / "state.json").exists() and time.time() < deadline and proc.poll() is None:
         time.sleep(0.02)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signum)
     out, err = proc.communicate(timeout=120)
     assert not (run / "summary.json").exists(), "the run finished before it could be interrupted"
-    assert proc.returncode == 130, (proc.returncode, err)
+    assert proc.returncode == code, (proc.returncode, err)
     assert "Traceback" not in out + err and not out.strip(), err
     lines = err.strip().splitlines()
     assert len(lines) == 1, err
     reached = json.loads((run / "checkpoints" / "state.json").read_text())["iteration"]
-    assert f"coopt: interrupted at iteration {reached + 1} ({reached} done)" in lines[0], lines
+    assert f"coopt: {how} at iteration {reached + 1} ({reached} done)" in lines[0], lines
     assert f"last checkpoint at iteration {reached}; continue with 'coopt resume {run}'" in lines[0], lines
     assert lines[0] in (run / "coopt.log").read_text()
     res = cli("resume", str(run))

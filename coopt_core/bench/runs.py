@@ -205,7 +205,8 @@ def run_suite(runs: list[RunSpec], out: Path, log: TextIO | None = None) -> tupl
         episodes (an algorithm that does not evaluate in episodes: give its space ``evaluation: null``).
 
     Raises:
-        KeyboardInterrupt: Ctrl-C (the runs keep their checkpoints).
+        KeyboardInterrupt: Ctrl-C, or :class:`~coopt_core.runner.Terminated` after SIGTERM (the runs keep
+            their checkpoints).
     """
     from coopt_core import cli
 
@@ -236,8 +237,13 @@ def run_suite(runs: list[RunSpec], out: Path, log: TextIO | None = None) -> tupl
 
 
 def _stop_on_interrupt(code: int) -> None:
+    from coopt_core.runner import Terminated
+
+    again = "run 'coopt bench' again to continue where it stopped."
     if code == 130:
-        raise KeyboardInterrupt("interrupted; run 'coopt bench' again to continue where it stopped.")
+        raise KeyboardInterrupt(f"interrupted; {again}")
+    if code == 143:
+        raise Terminated(f"terminated (SIGTERM); {again}")
 
 
 def evaluate(run: RunSpec, evaluation: Evaluation) -> str | None:

@@ -68,7 +68,8 @@ def test_a_suite_runs_skips_resumes_filters_and_refuses_unequal_budgets(tiny) ->
     assert _lookup({"knn": {"fail_0.1": 0.5, "k": 20}}, "knn.fail_0.1".split(".")) == 0.5
     by_method = {r["method"]: r for r in board}  # the suite's columns: summary keys, mean ± std over seeds
     assert float(by_method["coopt"]["budget_used.iterations_mean"]) == 1.0  # one CEM generation
-    assert by_method["coopt"]["distribution_entropy_mean"] and not by_method["default_design"]["distribution_entropy_mean"]
+    assert by_method["coopt"]["distribution_entropy_mean"]
+    assert not by_method["default_design"]["distribution_entropy_mean"]
     assert {r["budget_used.iterations"] for r in csv.DictReader((out / "runs.csv").open())} == {"1.0"}
     ranks = list(csv.DictReader((out / "ranks.csv").open()))
     assert sorted(r["pendulum_arm"] for r in ranks) == ["1", "2"]

@@ -160,8 +160,9 @@ def test_eval_of_an_unfinished_run_warns_and_every_eval_file_records_progress(co
 
 
 # -- Ctrl-C and SIGTERM ------------------------------------------------------------------------------
-@pytest.mark.parametrize("signum, code, how", [(signal.SIGINT, 130, "interrupted"),
-                                               (signal.SIGTERM, 143, "terminated (SIGTERM)")], ids=["ctrl-c", "sigterm"])
+@pytest.mark.parametrize("signum, code, how",
+                         [(signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated (SIGTERM)")],
+                         ids=["ctrl-c", "sigterm"])
 def test_ctrl_c_is_one_line_exit_130_and_the_run_resumes_to_the_uninterrupted_end(cli, example_registry, tmp_path,
                                                                                    signum, code, how):
     args = [*SMOKE, "algorithm.total_steps=64000"]

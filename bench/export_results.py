@@ -15,7 +15,7 @@ import shutil
 from pathlib import Path
 
 SUITE_FILES = ("leaderboard.md", "leaderboard.csv", "runs.csv", "ranks.csv", "curves_*.png", "*/compare.md",
-               "*/compare.csv", "*/compare.png", "*/report.html")
+               "*/compare.csv", "*/compare.png")  # not report.html: it repeats these pictures in base64
 RUN_FILES = ("config.yaml", "summary.json", "eval*.json", "designs/best.json", "designs/top_k.json",
              "designs/best.png", "plots/*.png", "*.png", "phase_sweep.json")
 MAX_FILE_BYTES = 2_000_000

@@ -177,11 +177,11 @@ def test_an_unknown_suite_name_is_a_user_error(capsys) -> None:
 
 def test_the_built_in_suites_are_valid() -> None:
     from coopt_core.bench.runs import plan_runs
-    from coopt_core.bench.suite import builtin_suites, load_suite
+    from coopt_core.bench.suite import load_suite, named_suites
     from coopt_core.registry import get_registry
 
     registry = get_registry()
-    suites = builtin_suites()
+    suites = named_suites()
     assert {"smoke", "thesis-cpu", "hopper", "hopper-1m", "nlimb-flat", "crawler"} <= set(suites)
     for name in sorted(set(suites) - {"smoke"}):
         suite = load_suite(name, registry)
@@ -207,12 +207,12 @@ def test_the_smoke_suite_runs_on_the_hopper(cli) -> None:
 def test_a_plugin_ships_a_suite_in_its_config_directory(cli) -> None:
     """The example plugin's ``conf/bench_suites/pendulum.yaml`` is a named suite, and a suite name two
     places use is refused naming both files."""
-    from coopt_core.bench.suite import builtin_suites, load_suite
+    from coopt_core.bench.suite import load_suite, named_suites
     from coopt_core.errors import ConfigError
     from coopt_core.registry import get_registry
 
     registry = get_registry()
-    suites = builtin_suites(registry)
+    suites = named_suites(registry)
     assert suites["pendulum"].parent.parent.name == "conf" and "smoke" in suites
     suite = load_suite("pendulum", registry)
     assert set(suite.methods) == {"coopt", "default_design", "random_designs"} and suite.seeds == (0, 1, 2)
@@ -227,7 +227,7 @@ def test_a_plugin_ships_a_suite_in_its_config_directory(cli) -> None:
     (cli.cwd / "bench_suites").mkdir()
     (cli.cwd / "bench_suites" / "smoke.yaml").write_text("description: mine\n")
     with pytest.raises(ConfigError, match="Two benchmark suites are named 'smoke'") as err:
-        builtin_suites(Clash())  # type: ignore[arg-type]
+        named_suites(Clash())  # type: ignore[arg-type]
     assert str(cli.cwd / "bench_suites" / "smoke.yaml") in str(err.value)
 
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from coopt_core.bench.results import BudgetMismatchError, check_budgets, write_results
 from coopt_core.bench.runs import RunSpec, plan_runs, run_suite
-from coopt_core.bench.suite import Evaluation, Method, SpaceEntry, Suite, builtin_suites, load_suite
+from coopt_core.bench.suite import Evaluation, Method, SpaceEntry, Suite, load_suite, named_suites
 
-__all__ = ["BudgetMismatchError", "Evaluation", "Method", "RunSpec", "SpaceEntry", "Suite", "builtin_suites",
+__all__ = ["BudgetMismatchError", "Evaluation", "Method", "RunSpec", "SpaceEntry", "Suite", "named_suites",
            "check_budgets", "load_suite", "plan_runs", "run_suite", "write_results"]

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from coopt_core.bench.results import BudgetMismatchError, write_results
 from coopt_core.bench.runs import check_runs, parse_filters, plan_runs, run_suite
-from coopt_core.bench.suite import builtin_suites, load_suite
+from coopt_core.bench.suite import load_suite, named_suites
 from coopt_core.errors import CooptError
 from coopt_core.registry import get_registry
 
@@ -21,7 +21,7 @@ curves_<space>.png into OUT, and exits with 2 if the methods of a space used dif
 
 def parser() -> argparse.ArgumentParser:
     """The argument parser of ``coopt bench``."""
-    names = ", ".join(builtin_suites()) or "(none)"
+    names = ", ".join(named_suites()) or "(none)"
     p = argparse.ArgumentParser(prog="coopt bench", description=DESCRIPTION,
                                 epilog="Suite format, built-in suites and outputs: docs/bench.md.")
     p.add_argument("suite", help=f"a built-in suite ({names}), one an installed plugin ships, or the path of a "

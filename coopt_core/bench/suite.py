@@ -182,7 +182,7 @@ def _suite_folder(config_dir: str) -> Path | None:
     return None
 
 
-def builtin_suites(registry: Registry | None = None) -> dict[str, Path]:
+def named_suites(registry: Registry | None = None) -> dict[str, Path]:
     """The suites that have names: coopt's own (``conf/bench_suites``) and, with ``registry``, those a
     plugin ships in the ``bench_suites/`` folder of a config directory it registers
     (``register_config_dirs``).
@@ -206,7 +206,7 @@ def builtin_suites(registry: Registry | None = None) -> dict[str, Path]:
 
 
 def suite_path(name_or_path: str, registry: Registry | None = None) -> Path:
-    """The file of a named suite (see :func:`builtin_suites`) or of a user's path.
+    """The file of a named suite (see :func:`named_suites`) or of a user's path.
 
     Raises:
         UnknownComponentError: Neither a file nor a named suite (with "Did you mean").
@@ -214,7 +214,7 @@ def suite_path(name_or_path: str, registry: Registry | None = None) -> Path:
     path = Path(name_or_path)
     if path.is_file():
         return path
-    named = builtin_suites(registry)
+    named = named_suites(registry)
     if name_or_path in named:
         return named[name_or_path]
     if path.suffix in (".yaml", ".yml") or len(path.parts) > 1:
@@ -495,5 +495,5 @@ def applicable_algorithms(entry: SpaceEntry, overrides: tuple[str, ...], registr
     return out
 
 
-__all__ = ["Evaluation", "Method", "SpaceEntry", "Suite", "applicable_algorithms", "builtin_suites", "load_suite",
+__all__ = ["Evaluation", "Method", "SpaceEntry", "Suite", "applicable_algorithms", "named_suites", "load_suite",
            "suite_path"]

@@ -34,11 +34,14 @@ overwrite: false
 # Where sim.executor=ray runs: address null = a local Ray started for the run and stopped after it;
 # 'auto' or 'ray://host:port' = an existing cluster. Each shard's actor reserves num_cpus; a lost
 # worker's shard is rebuilt and replayed (up to replay_limit steps since its batch's last reset).
+# channel: how steps reach the actors: direct (a connection to each actor), actor (Ray actor calls),
+# auto (direct, except for a ray:// client driver).
 ray:
   address: null
   num_cpus: 1.0
   replay_limit: 100000
   rebuild_timeout_s: 60.0
+  channel: auto
 
 hydra:
   run:

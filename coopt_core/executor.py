@@ -82,6 +82,39 @@ class InlineExecutor(Executor):
         return len(self.workers)
 
 
+def serve_calls(conn: Any, worker: BatchWorker) -> None:
+    """Answer ``(method, args)`` messages on ``conn`` with ``("ok", result)`` or ``("error", text)``
+    until ``None`` arrives or the other end goes away (the loop of every worker that is not inline)."""
+    while True:
+        try:
+            msg = conn.recv()
+        except (EOFError, OSError, KeyboardInterrupt):
+            break
+        if msg is None:
+            break
+        method, args = msg
+        try:
+            reply: tuple[str, Any] = ("ok", getattr(worker, method)(*args))
+        except BaseException as exc:  # noqa: BLE001 - reported to the caller
+            reply = ("error", f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}")
+        try:
+            conn.send(reply)
+        except OSError:  # the caller went away
+            break
+
+
+def worker_reply(reply: tuple[str, Any]) -> Any:
+    """The result in a reply of :func:`serve_calls`.
+
+    Raises:
+        UnstableSimulationError: When the worker raised.
+    """
+    status, value = reply
+    if status != "ok":
+        raise UnstableSimulationError(f"A simulation worker failed: {value}")
+    return value
+
+
 def _serve(conn: Any, factory: Callable[[], BatchWorker]) -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     try:
@@ -96,18 +129,7 @@ def _serve(conn: Any, factory: Callable[[], BatchWorker]) -> None:
     except BaseException as exc:  # noqa: BLE001 - reported to the parent
         conn.send(("error", f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}"))
         return
-    while True:
-        try:
-            msg = conn.recv()
-        except (EOFError, KeyboardInterrupt):
-            break
-        if msg is None:
-            break
-        method, args = msg
-        try:
-            conn.send(("ok", getattr(worker, method)(*args)))
-        except BaseException as exc:  # noqa: BLE001
-            conn.send(("error", f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}"))
+    serve_calls(conn, worker)
     worker.close()
 
 
@@ -142,23 +164,16 @@ class ProcessExecutor(Executor):
             self.conns.append(parent)
             self.procs.append(proc)
         for c in self.conns:
-            self._result(c.recv())
-
-    @staticmethod
-    def _result(reply: tuple[str, Any]) -> Any:
-        status, value = reply
-        if status != "ok":
-            raise UnstableSimulationError(f"A simulation worker failed: {value}")
-        return value
+            worker_reply(c.recv())
 
     def call(self, method: str, args: Sequence[tuple]) -> list[Any]:
         for c, a in zip(self.conns, args):
             c.send((method, a))
-        return [self._result(c.recv()) for c in self.conns]
+        return [worker_reply(c.recv()) for c in self.conns]
 
     def call_one(self, index: int, method: str, args: tuple) -> Any:
         self.conns[index].send((method, args))
-        return self._result(self.conns[index].recv())
+        return worker_reply(self.conns[index].recv())
 
     def close(self) -> None:
         for c in self.conns:

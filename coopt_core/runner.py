@@ -444,11 +444,13 @@ def _valid(key: str, value: Any) -> str | None:
         return None if _is_number(value) and value > 0 else f"a number > 0, e.g. {key}=1.0"
     if key == "ray.replay_limit":
         return None if _is_int(value) and int(value) >= 0 else f"a whole number >= 0, e.g. {key}=100000"
+    if key == "ray.channel":
+        return None if value in ("auto", "direct", "actor") else "one of auto, direct, actor, e.g. ray.channel=actor"
     return None
 
 
 RUN_SETTINGS = ("seed", "device", "threads", "checkpoint_every", "keep_checkpoints", "top_k", "progress", "overwrite",
-                "render",                 "ray.address", "ray.num_cpus", "ray.replay_limit", "ray.rebuild_timeout_s")
+                "render", "ray.address", "ray.num_cpus", "ray.replay_limit", "ray.rebuild_timeout_s", "ray.channel")
 """The run-level keys of ``conf/config.yaml`` that :func:`check_run_settings` checks."""
 
 

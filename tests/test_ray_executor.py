@@ -86,11 +86,14 @@ assert inline[1], "the trace crosses episode ends"
 for executor, workers in (("process", 2), ("ray", 2)):
     assert same(inline, trace(executor, workers)), executor
 import coopt_core.ray_executor as rx
+rx.configure(channel="actor")  # Ray actor calls instead of direct connections: the same numbers
+assert same(inline, trace("ray", 2))
 rx.configure(num_cpus=0.5)  # three shards on two CPUs
 assert same(inline, trace("ray", 3))
 rx.configure(num_cpus=1)
 sim = reg.create("sim", "mujoco", {"executor": "ray", "workers": 2})
 holding = sim.make_batch(space, designs, task, seed=3)  # holds both CPUs, as a training batch does
+assert holding.executor.direct, "ray.channel=auto sends steps over direct connections"
 assert same(inline, trace("ray", 2))  # a second batch (an evaluation) shares them
 holding.close()
 for _ in range(2):  # a batch made right after another closed reserves CPUs of its own, not shared ones
@@ -164,6 +167,32 @@ cluster.shutdown()
 print("ok")
 """)
     assert "stopped:" in out and out.strip().endswith("ok")
+
+
+@needs_ray
+def test_a_stalled_worker_is_rebuilt_and_a_slow_one_is_waited_for() -> None:
+    out = run_isolated(BATCH + """
+import os, signal
+import ray
+import coopt_core.ray_executor as rx
+
+inline = trace("inline", 1)
+rx._STALL_CHECK_S = 0.0002  # almost every step outlasts it: the actors answer Ray's ping, and are waited for
+slow = trace("ray", 2)
+assert slow[2] == 0 and same(inline, slow), slow[2]
+
+rx._STALL_CHECK_S, rx._PING_TIMEOUT_S = 0.5, 2.0
+def stall(t, batch):  # the actor's process stops answering, as on a frozen node
+    if t == 30:
+        os.kill(ray.get(batch.executor.actors[1].ping.remote()), signal.SIGSTOP)
+
+stalled = trace("ray", 2, hook=stall)
+assert stalled[2] == 1, stalled[2]
+assert same(inline, stalled)
+ray.shutdown()
+print("ok")
+""")
+    assert out.strip().endswith("ok")
 
 
 def test_naming_ray_without_it_installed_says_how_to_install_it() -> None:

@@ -118,6 +118,7 @@ def test_a_sweep_into_a_directory_that_holds_runs_is_refused(coopt, tmp_path):
         ("render=often", ["render='often'", "true or false"]),
         ("keep_checkpoints=[2]", ["keep_checkpoints=[2]", "fractions of the budget in (0, 1]"]),
         ("ray.num_cpus=0", ["ray.num_cpus=0", "a number > 0"]),
+        ("ray.channel=socket", ["ray.channel='socket'", "one of auto, direct, actor"]),
     ],
 )
 def test_a_bad_run_level_value_is_one_message_and_no_directory(coopt, tmp_path, setting, fragments):

@@ -22,11 +22,13 @@ methods:
   random_search: {algorithm: random_search, seeds: [0], overrides: [algorithm.num_designs=10]}
   bayesopt: {algorithm: bayesopt, seeds: [0], overrides: [algorithm.num_designs=10]}
   cmaes: {algorithm: cmaes, seeds: [0], overrides: [algorithm.num_designs=10]}
-  # chapter 4: warm-up 10%, final phase on the mode 30% (the Flat result's schedule)
+  # chapter 4: warm-up 10%, final phase on the mode 30% (the Flat result's schedule); the checkpoints
+  # kept over training give figure 4.6 (bench/grammar/generalization.py NLIMB_RUN RANDOM_DESIGNS_RUN)
   nlimb:
     algorithm: coopt
     seeds: [0, 1]
-    overrides: [algorithm.warmup_steps=300000, algorithm.mode_steps=900000]
+    overrides: [algorithm.warmup_steps=300000, algorithm.mode_steps=900000,
+                "keep_checkpoints=[0.05,0.1,0.3,0.6,0.9]"]
   random_designs: {algorithm: random_search, seeds: [0, 1], overrides: [algorithm.num_designs=20]}
   # chapter 2: the default budget (4000 iterations, batch 500; at 2000 x 256 the network is too weak
   # to rank the allocations: docs/beacons_results.md), annealed lambda, kNN on every allocation too

@@ -12,9 +12,11 @@ from __future__ import annotations
 import os
 from typing import TYPE_CHECKING, Any
 
+from coopt_core.batch import restore_array
 from coopt_core.errors import ConfigError
 
 if TYPE_CHECKING:
+    import numpy as np
     import torch
 
 DEVICES = ("cpu", "cuda")
@@ -88,3 +90,21 @@ def view(array: Any) -> torch.Tensor:
     import warp as wp
 
     return wp.to_torch(array, requires_grad=False)
+
+
+def tensor_snapshot(tensor: torch.Tensor) -> np.ndarray:
+    """A host copy of ``tensor`` for a snapshot."""
+    return tensor.detach().cpu().numpy().copy()
+
+
+def restore_tensor(target: torch.Tensor, value: Any, what: str) -> None:
+    """Copy a snapshot's array into ``target`` in place (on its device), checking its shape.
+
+    Raises:
+        ConfigError: Naming ``what`` and both shapes, where they differ.
+    """
+    import torch
+
+    buffer = tensor_snapshot(target)
+    restore_array(buffer, value, what)
+    target.copy_(torch.from_numpy(buffer).to(target.device))

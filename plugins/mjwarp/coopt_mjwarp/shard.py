@@ -23,7 +23,8 @@ from coopt_robot.locomotion import LocomotionTask, RigidShard, RobotState
 from coopt_robot.mjcf import PhysicsOptions
 from coopt_robot.terrain import Terrain
 
-from coopt_mjwarp.device import torch_device, warp_device
+from coopt_core.batch import snapshot_part
+from coopt_mjwarp.device import restore_tensor, tensor_snapshot, torch_device, view, warp_device
 from coopt_mjwarp.worlds import WorldGroup, structure_key
 
 
@@ -67,6 +68,11 @@ class _Gather:
         self.qadr, self.dadr = t(c.qadr), t(c.dadr)
         self.touch, self.touch_foot = t(c.touch_sensors), t(c.touch_foot)
         self.n_act = int(c.qadr.size)
+
+
+SNAPSHOT_FIELDS = ("time", "qpos", "qvel", "act", "qacc_warmstart", "ctrl", "sensordata")
+"""The fields of a world's MuJoCo Warp data that its next steps and reads depend on (MuJoCo's
+integration state, less the applied forces and mocap bodies, which coopt's scenes leave at zero)."""
 
 
 class MjwarpShard(RigidShard):
@@ -188,6 +194,22 @@ class MjwarpShard(RigidShard):
         out.qd[:] = st.qd.cpu().numpy()
         out.contact[:] = st.contact.cpu().numpy()
         out.stable[:] = st.stable.cpu().numpy()
+
+    # -- snapshots -----------------------------------------------------------------------------
+    def _world(self, i: int) -> tuple[WorldGroup, slice]:
+        w = int(self._local[i])
+        return self.groups[int(self._group_of[i])], slice(w, w + 1)
+
+    def snapshot_robot(self, i: int) -> dict[str, Any]:
+        g, w = self._world(i)
+        return {name: tensor_snapshot(view(getattr(g.data, name))[w]) for name in SNAPSHOT_FIELDS}
+
+    def restore_robot(self, i: int, state: dict[str, Any]) -> None:
+        g, w = self._world(i)
+        what = f"MuJoCo Warp robot {i} of the shard"
+        for name in SNAPSHOT_FIELDS:  # torch writes; the group's next Warp step waits for them
+            restore_tensor(view(getattr(g.data, name))[w], snapshot_part(state, name, np.ndarray, what), what)
+        self.gather()
 
     # -- rendering -----------------------------------------------------------------------------
     def render(self, i: int, width: int, height: int) -> np.ndarray:

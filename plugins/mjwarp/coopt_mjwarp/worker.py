@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch
@@ -17,9 +18,13 @@ from coopt_robot.description import RobotDescription
 from coopt_robot.locomotion import LocomotionTask
 from coopt_robot.terrain import Terrain
 
-from coopt_core.batch import BatchStep, EpisodeRecord
+from coopt_core.batch import BatchStep, EpisodeRecord, ShardStep, snapshot_part
+from coopt_mjwarp.device import restore_tensor, tensor_snapshot
 from coopt_mjwarp.locomotion import DeviceLocomotion
 from coopt_mjwarp.shard import MjwarpShard
+
+_DEVICE_TASK = ("t_h0", "t_potential", "t_steps")
+"""Per-robot tensors of :class:`DeviceLocomotion` that carry an episode from one step to the next."""
 
 
 class MjwarpWorker(RigidWorker):
@@ -40,6 +45,8 @@ class MjwarpWorker(RigidWorker):
 
     _t_returns: torch.Tensor | None = None
     _t_lengths: torch.Tensor | None = None
+    _on_device = False
+    """Whether the device methods (not ``reset``/``step``) drive the episodes, and so hold the counters."""
 
     runner_type = DeviceLocomotion
     runner: DeviceLocomotion
@@ -56,6 +63,7 @@ class MjwarpWorker(RigidWorker):
     def reset_device(self, seed: int | None) -> torch.Tensor:
         """:meth:`reset` with the observations ``(k, width)`` float32 left on the device."""
         self.sizes()  # fresh counters of the numpy path, so either path may follow
+        self._on_device = True
         self._seed(seed)
         k = len(self.runner.robots)
         self._t_returns = torch.zeros(k, dtype=torch.float64, device=self.runner.dev)
@@ -68,6 +76,7 @@ class MjwarpWorker(RigidWorker):
         once per step that ends any."""
         if self._t_returns is None or self._t_lengths is None:
             raise RuntimeError("reset a device batch worker (reset_device) before stepping it")
+        self._on_device = True
         obs, reward, terminated, truncated, unstable = self.runner.step_device(actions)
         finite_reward = torch.isfinite(reward)
         unstable = unstable | ~finite_reward | ~torch.isfinite(obs).all(1)
@@ -91,6 +100,44 @@ class MjwarpWorker(RigidWorker):
             obs = obs.clone()
             obs[done] = self.runner.reset_device(idx)[done]
         return BatchStep(obs, reward.to(torch.float32), terminated, truncated, final, episodes)
+
+    # -- the numpy path --------------------------------------------------------------------------
+    def _reset(self, seed: int | None) -> np.ndarray:
+        self._on_device = False
+        return super()._reset(seed)
+
+    def _step(self, actions: np.ndarray) -> ShardStep:
+        self._on_device = False
+        return super()._step(actions)
+
+    # -- snapshots (either path) -------------------------------------------------------------------
+    def snapshot(self) -> list[dict[str, Any]] | None:
+        if self._on_device and self._t_returns is not None and self._t_lengths is not None:
+            self._returns, self._lengths = tensor_snapshot(self._t_returns), tensor_snapshot(self._t_lengths)
+        return super().snapshot()
+
+    def restore(self, snapshots: list[dict[str, Any]]) -> None:
+        super().restore(snapshots)  # the numpy path's counters; the device path's follow
+        self._t_returns = torch.as_tensor(self._returns, dtype=torch.float64, device=self.runner.dev)
+        self._t_lengths = torch.as_tensor(self._lengths, dtype=torch.long, device=self.runner.dev)
+
+    def _snapshot(self) -> list[Any] | None:
+        robots = super()._snapshot()
+        if robots is None:
+            return None
+        for i, snap in enumerate(robots):
+            snap["device_task"] = {name: tensor_snapshot(getattr(self.runner, name)[i : i + 1])
+                                   for name in _DEVICE_TASK}
+        return robots
+
+    def _restore(self, snapshots: list[Any]) -> None:
+        super()._restore(snapshots)
+        for i, snap in enumerate(snapshots):
+            what = f"robot {self.offset + i} (mjwarp)"
+            saved = snapshot_part(snap, "device_task", dict, what)
+            for name in _DEVICE_TASK:
+                value = snapshot_part(saved, name, np.ndarray, what)
+                restore_tensor(getattr(self.runner, name)[i : i + 1], value, what)
 
 
 @dataclass

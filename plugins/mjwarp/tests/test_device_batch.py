@@ -85,3 +85,37 @@ def test_ppo_rollout_on_the_device_batch_equals_the_numpy_batch(monkeypatch: pyt
     assert want_episodes and got_episodes == want_episodes
     for name, value in want.items():
         torch.testing.assert_close(got[name], value, rtol=0, atol=0, msg=name)
+
+
+@pytest.mark.parametrize("tensors", [False, True], ids=["numpy", "device"])
+def test_a_restored_batch_continues_its_episodes_bit_for_bit(tensors: bool, tmp_path) -> None:
+    """A snapshot taken mid-episode (through a checkpoint file) restores into a fresh batch, which then
+    steps as the snapshotted one did, on either path; an episode ends in the compared steps."""
+    from coopt_core.checkpoint import load_tensors, save_tensors
+
+    def host(x):
+        return x.cpu().numpy() if isinstance(x, torch.Tensor) else np.asarray(x)
+
+    rng = np.random.default_rng(0)
+    env = _batch(tensors)
+    try:
+        env.reset(seed=0)
+        for _ in range(4):
+            env.step(rng.uniform(-1, 1, (2, env.act_dim)))
+        save_tensors(tmp_path / "snapshot.pt", env.snapshot())
+        actions = rng.uniform(-1, 1, (12, 2, env.act_dim))
+        expected = [env.step(a) for a in actions]
+    finally:
+        env.close()
+    assert any(st.episodes for st in expected)
+    restored = _batch(tensors)
+    try:
+        restored.restore(load_tensors(tmp_path / "snapshot.pt"))
+        for t, (a, want) in enumerate(zip(actions, expected)):
+            got = restored.step(a)
+            for name in ("obs", "reward", "terminated", "truncated", "final_obs"):
+                np.testing.assert_array_equal(host(getattr(got, name)), host(getattr(want, name)),
+                                              err_msg=f"{name} at step {t} after the restore")
+            assert got.episodes == want.episodes, t
+    finally:
+        restored.close()

@@ -24,6 +24,7 @@ class MujocoPPOContract(ControllerTrainerContract):
 
     train_steps = 2 * 20 + 2 * 7  # one 20-step episode per design, and 7 steps of the next
     timing_metrics = contracts.TestPPOTrainer.timing_metrics
+    simulator: tuple[str, dict] = ("mujoco", {"workers": 2, "executor": "process"})
 
     def make_context(self, run_dir: Path, seed: int) -> RunContext:
         os.environ.setdefault("MUJOCO_GL", "osmesa")
@@ -31,12 +32,16 @@ class MujocoPPOContract(ControllerTrainerContract):
         import coopt_rl.plugin
         import coopt_roboschool.plugin
 
-        registry = Registry(plugins=[coopt_rl.plugin, coopt_mujoco.plugin, coopt_roboschool.plugin],
-                            load_entry_points=False)
+        plugins = [coopt_rl.plugin, coopt_mujoco.plugin, coopt_roboschool.plugin]
+        if self.simulator[0] == "mjwarp":
+            import coopt_mjwarp.plugin
+
+            plugins.append(coopt_mjwarp.plugin)
+        registry = Registry(plugins=plugins, load_entry_points=False)
         cfg = OmegaConf.create({"trainer": SMALL_PPO, "controller": SMALL_MLP})
         return RunContext(
             cfg=cfg, space=registry.create("space", "hopper", {}),
-            simulator=registry.create("sim", "mujoco", {"workers": 2, "executor": "process"}),
+            simulator=registry.create("sim", *self.simulator),
             task=registry.create("task", "locomotion", {"max_steps": 20}), seed=seed,
             np_rng=np.random.default_rng(seed), torch_gen=torch.Generator().manual_seed(seed), run_dir=run_dir,
             registry=registry,
@@ -47,6 +52,18 @@ def test_ppo_on_mujoco_resumes_its_kept_episodes_exactly(tmp_path: Path) -> None
     pytest.importorskip("coopt_mujoco")
     pytest.importorskip("coopt_roboschool")
     assert MujocoPPOContract()._resumes(tmp_path, same_designs=True, check=True)
+
+
+class MjwarpPPOContract(MujocoPPOContract):
+    """The same on MuJoCo Warp's device batch (Warp's CPU device): tensors from the batch to PPO and back."""
+
+    simulator = ("mjwarp", {"device": "cpu", "tensors": True})
+
+
+def test_ppo_on_mjwarp_resumes_its_kept_episodes_exactly(tmp_path: Path) -> None:
+    pytest.importorskip("coopt_mjwarp")
+    pytest.importorskip("coopt_roboschool")
+    assert MjwarpPPOContract()._resumes(tmp_path, same_designs=True, check=True)
 
 
 def checkpointed(tmp_path: Path):

@@ -162,12 +162,20 @@ class _ShardActor:
     def call(self, method: str, args: tuple) -> Any:
         return getattr(self.worker, method)(*args)
 
-    def open_channel(self, authkey: bytes) -> tuple[str, int]:
+    def open_channel(self, authkey: bytes) -> tuple[str, int] | None:
         """Listen on this node for the driver's direct connection and serve the worker's calls on it
-        (in a thread of this actor; the actor's Ray methods stay free for ``ping`` and ``close``)."""
+        (in a thread of this actor; the actor's Ray methods stay free for ``ping`` and ``close``).
+
+        Returns:
+            The address to connect to, or None on a node with an IPv6 address, which
+            :mod:`multiprocessing.connection` cannot listen on (the driver then uses actor calls).
+        """
         import ray
 
-        listener = Listener((ray.util.get_node_ip_address(), 0), authkey=authkey)
+        host = ray.util.get_node_ip_address()
+        if ":" in host:
+            return None
+        listener = Listener((host, 0), authkey=authkey)
 
         def serve() -> None:
             with listener:
@@ -298,7 +306,8 @@ class RayExecutor(Executor):
             raise UnstableSimulationError(f"A simulation worker failed: {exc}") from None
         if not self.direct:
             return [_ActorLink(self.ray, a) for a in actors]
-        return [_DirectLink(self.ray, a, Client(tuple(address), authkey=self._authkey))
+        return [_ActorLink(self.ray, a) if address is None else
+                _DirectLink(self.ray, a, Client(tuple(address), authkey=self._authkey))
                 for a, address in zip(actors, replies)]
 
     def default_workers(self) -> int:

@@ -195,6 +195,23 @@ print("ok")
     assert out.strip().endswith("ok")
 
 
+@pytest.mark.skipif(not HAVE_RAY, reason="needs Ray (pip install 'coopt-core[ray]')")
+def test_an_actor_on_an_ipv6_node_offers_no_direct_connection(monkeypatch) -> None:
+    """multiprocessing.connection listens on IPv4 only: such an actor leaves the run to Ray actor calls."""
+    import ray
+
+    from coopt_core.ray_executor import _ShardActor
+
+    class Worker:
+        def close(self) -> None:
+            pass
+
+    monkeypatch.setattr(ray.util, "get_node_ip_address", lambda: "fe80::1")
+    actor = _ShardActor(Worker)
+    assert actor.open_channel(b"key") is None and actor.channel is None
+    actor.close()
+
+
 def test_naming_ray_without_it_installed_says_how_to_install_it() -> None:
     script = """
 import sys

@@ -127,7 +127,13 @@ r.restore(snapshot)
 got = []
 for t, a in enumerate(actions):
     if t == 4:  # a lost worker: rebuilt from the restored snapshot and the steps since
-        ray.kill(r.executor.actors[1])
+        victim = r.executor.actors[1]
+        ray.kill(victim)
+        while True:  # ray.kill returns before the actor's process is gone
+            try:
+                ray.get(victim.ping.remote(), timeout=30)
+            except ray.exceptions.RayActorError:
+                break
     got.append(r.step(a).obs)
 assert r.executor.rebuilt == 1
 assert all(np.array_equal(g, e) for g, e in zip(got, expected)), "a rebuilt worker left the restored episodes"

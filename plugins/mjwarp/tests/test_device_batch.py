@@ -119,3 +119,23 @@ def test_a_restored_batch_continues_its_episodes_bit_for_bit(tensors: bool, tmp_
             assert got.episodes == want.episodes, t
     finally:
         restored.close()
+
+
+def test_a_damaged_snapshot_is_refused_in_words() -> None:
+    from coopt_core.errors import ConfigError
+
+    env = _batch(True)
+    try:
+        env.reset(seed=0)
+        env.step(np.zeros((2, env.act_dim)))
+        snapshot = env.snapshot()
+        robot = snapshot["designs"][0]["engine"]
+        robot["robot"]["qpos"] = robot["robot"]["qpos"][:, :1]  # another robot's joints
+        with pytest.raises(ConfigError, match=r"MuJoCo Warp robot 0 of the shard holds an array of shape \(1, 1\)"):
+            env.restore(snapshot)
+        del snapshot["designs"][1]["engine"]["device_task"]
+        robot["robot"]["qpos"] = env.snapshot()["designs"][0]["engine"]["robot"]["qpos"]
+        with pytest.raises(ConfigError, match=r"robot 1 \(mjwarp\) lacks 'device_task'"):
+            env.restore(snapshot)
+    finally:
+        env.close()

@@ -204,6 +204,27 @@ def test_the_smoke_suite_runs_on_the_hopper(cli) -> None:
     print(f"smoke suite, hopper: {time.perf_counter() - start:.1f} s")
 
 
+def test_parts_of_a_suite_run_at_once_into_one_folder(cli) -> None:
+    """Two ``--only`` parts at once (one per core, or per machine on a shared file system) fill one
+    output folder; ``--report`` then ranks every finished run."""
+    import subprocess
+    import sys
+
+    cli.env["COOPT_DISABLE_PLUGINS"] = ",".join(
+        ep.name for ep in importlib.metadata.entry_points(group="coopt") if ep.name != "pendulum_example")
+    (cli.cwd / "tiny.yaml").write_text(TINY)
+    parts = [subprocess.Popen([sys.executable, "-m", "coopt_core", "bench", "tiny.yaml", "--out", "out", "--only",
+                               f"seed={seed}"], cwd=cli.cwd, env=cli.env, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for seed in (0, 1)]
+    for part in parts:
+        stdout, stderr = part.communicate(timeout=400)
+        assert part.returncode == 0 and "2 of 2 run(s) finished" in stdout, stdout[-2000:] + stderr[-2000:]
+    res = cli("bench", "tiny.yaml", "--out", "out", "--report")
+    assert res.returncode == 0 and "4 of 4 run(s) finished" in res.stdout, res.stdout[-2000:] + res.stderr[-2000:]
+    board = list(csv.DictReader((cli.cwd / "out" / "leaderboard.csv").open()))
+    assert {r["method"]: r["runs"] for r in board} == {"coopt": "2", "default_design": "2"}
+
+
 def test_a_plugin_ships_a_suite_in_its_config_directory(cli) -> None:
     """The example plugin's ``conf/bench_suites/pendulum.yaml`` is a named suite, and a suite name two
     places use is refused naming both files."""

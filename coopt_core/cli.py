@@ -35,6 +35,7 @@ from coopt_core.hookspecs import COMPONENT_LABELS
 from coopt_core.registry import get_registry
 from coopt_core.resolution import GROUP_ORDER, check_setting_keys, resolve_components
 from coopt_core.run_files import check_output_dirs
+from coopt_core.run_lock import LOCK_FILE, check_not_in_use, run_lock
 
 HYDRA_VALUE_FLAGS = {"--cfg", "-c", "--package", "-p", "--config-path", "-cp", "--config-name", "-cn",
                      "--config-dir", "-cd", "--experimental-rerun", *completion.FLAGS}
@@ -94,18 +95,21 @@ def _hydra_entry(cfg: DictConfig) -> None:
             cfg.threads = max(1, available_cores() // max(1, jobs))
     log = run_dir / "coopt.log"
     log_size = log.stat().st_size if log.exists() else 0
-    try:  # again here: a sweep's jobs, and a directory named by an interpolation Hydra resolved later
-        check_run_settings(cfg)
-        if holds_run(run_dir):
-            if not cfg.get("overwrite", False):
-                raise existing_run_error(run_dir)
-            clear_run(run_dir)  # before the log of the new run starts
-    except CooptError as exc:
-        _report_failure(run_dir, str(exc), log_size)
-        return
-    typed = OmegaConf.to_container(hydra_cfg.overrides.task)  # as typed: ${...} stays unresolved
-    command = "coopt run " + " ".join(str(o) for o in (typed if isinstance(typed, list) else []))
-    code, message = execute_logged(cfg, run_dir, command, resume=False, label=str(run_dir) if _State.multirun else "")
+    with contextlib.ExitStack() as held:
+        try:  # again here: a sweep's jobs, and a directory named by an interpolation Hydra resolved later
+            check_run_settings(cfg)
+            held.enter_context(run_lock(run_dir))  # until the run ends: another process may be writing there
+            if holds_run(run_dir):
+                if not cfg.get("overwrite", False):
+                    raise existing_run_error(run_dir)
+                clear_run(run_dir)  # before the log of the new run starts
+        except CooptError as exc:
+            _report_failure(run_dir, str(exc), log_size)
+            return
+        typed = OmegaConf.to_container(hydra_cfg.overrides.task)  # as typed: ${...} stays unresolved
+        command = "coopt run " + " ".join(str(o) for o in (typed if isinstance(typed, list) else []))
+        code, message = execute_logged(cfg, run_dir, command, resume=False,
+                                       label=str(run_dir) if _State.multirun else "")
     if code in (130, 143):  # Ctrl-C, SIGTERM: the run has printed how far it got
         sys.exit(code)
     if code != 0:
@@ -131,7 +135,7 @@ def _discard_if_empty(run_dir: Path, log_size: int = 0) -> None:
     start alone wrote (``log_size``: the log's size before it; a mistyped setting should not leave an
     empty run behind); anything else there is kept."""
     entries = {p.name for p in run_dir.iterdir()} if run_dir.is_dir() else {"?"}
-    if entries <= {".hydra", "coopt.log"} and log_size == 0:
+    if entries <= {".hydra", "coopt.log", LOCK_FILE} and log_size == 0:
         shutil.rmtree(run_dir, ignore_errors=True)
         day = run_dir.parent  # the default layout's runs/<date>/, if that run was its only one
         if re.fullmatch(r"\d{4}-\d{2}-\d{2}", day.name) and day.is_dir() and not any(day.iterdir()):
@@ -210,6 +214,7 @@ def execute_logged(cfg: DictConfig, run_dir: Path, command: str, resume: bool, l
     """
     from coopt_core.runner import Run, RunInterrupted
 
+    check_not_in_use(run_dir)  # before the log: it belongs to the process running there
     with run_log(run_dir, command):
         try:
             result = Run(cfg, run_dir).execute(resume=resume)
@@ -296,6 +301,8 @@ def check_before_start(overrides: list[str], multirun: bool) -> None:
         target = Path(str(OmegaConf.select(cfg, key)))
     except Exception:  # noqa: BLE001 - a directory that only resolves inside Hydra's job
         return
+    if not multirun:
+        check_not_in_use(target)  # before Hydra writes its files there
     if "overwrite" in swept or cfg.get("overwrite", False):
         return
     if not multirun:

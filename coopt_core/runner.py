@@ -50,7 +50,7 @@ from coopt_core.checkpoint import (
 )
 from coopt_core.device import DEVICE_OPTIONS, resolve_device
 from coopt_core.errors import ConfigError, CooptError
-from coopt_core.loggers import EngineWarnings, build_loggers
+from coopt_core.loggers import EngineWarnings, RunLoggers, build_loggers
 from coopt_core.loggers.engine import write_engine_report
 from coopt_core.metrics import MetricsWriter, read_metrics
 from coopt_core.plots import plot_metrics, plot_sampled_returns, plot_weighted_returns
@@ -58,14 +58,16 @@ from coopt_core.progress import ProgressBar
 from coopt_core.registry import Registry, get_registry
 from coopt_core.run_context import RunContext
 from coopt_core.run_files import read_config, read_json
+from coopt_core.run_lock import LOCK_FILE, run_lock
 from coopt_core.threads import configure_threads
 
 CHECKPOINT = "checkpoints/state.pt"
 REQUIRED_GROUPS = ("space", "sim", "algorithm")
 RUN_FILES = ("summary.json", "metrics.jsonl", CHECKPOINT)
 """Files only a started run writes: a directory holding any of them holds a run."""
-KEEP_ON_OVERWRITE = (".hydra", "coopt.log")
-"""What ``overwrite=true`` leaves in place (Hydra's files of the new run, and the log it is writing)."""
+KEEP_ON_OVERWRITE = (".hydra", "coopt.log", LOCK_FILE)
+"""What ``overwrite=true`` leaves in place (Hydra's files of the new run, the log it is writing, and
+the lock it holds)."""
 
 
 class Terminated(KeyboardInterrupt):
@@ -216,11 +218,16 @@ class Run:
         check_run_settings(self.cfg)
         keep = keep_fractions(self.cfg.get("keep_checkpoints"))
         loggers = build_loggers(self.cfg.get("loggers"), self.registry)  # checked before anything is written
-        if not resume:
-            if holds_run(self.run_dir) and not self.cfg.get("overwrite", False):
-                raise existing_run_error(self.run_dir)
-            clear_run(self.run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True)
+        with run_lock(self.run_dir):  # before the files are looked at: another process may be writing them
+            if not resume:
+                if holds_run(self.run_dir) and not self.cfg.get("overwrite", False):
+                    raise existing_run_error(self.run_dir)
+                clear_run(self.run_dir)
+            return self._execute(resume, max_iterations, keep, loggers)
+
+    def _execute(self, resume: bool, max_iterations: int | None, keep: list[float], loggers: RunLoggers,
+                 ) -> RunResult | None:
         iteration, checkpoint, finished, summarized = 0, None, False, False
         engine = EngineWarnings().start()
         try:

@@ -90,6 +90,25 @@ def test_an_unfinished_run_is_refused_with_its_progress_and_resumes(coopt, examp
     assert json.loads((run / "summary.json").read_text())["budget_used"]["iterations"] == 5
 
 
+def test_a_run_directory_another_process_is_running_is_refused_untouched(coopt, example_registry, tmp_path):
+    run = unfinished_run(example_registry, tmp_path / "part")
+    hold = "import sys, time\nfrom coopt_core.run_lock import run_lock\nwith run_lock(sys.argv[1]):\n" \
+           "    print('held', flush=True)\n    time.sleep(120)\n"
+    holder = subprocess.Popen([sys.executable, "-c", hold, str(run)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout is not None and holder.stdout.readline().strip() == "held"
+        before = files_of(run)
+        for args in (("resume", "part"), ("run", *SMOKE, LONGER, "hydra.run.dir=part", "overwrite=true")):
+            code, _, err = coopt(*args)
+            assert_user_error(code, err, "is in use", f"process {holder.pid} on", "Nothing of the run was changed")
+            assert files_of(run) == before, args  # Hydra's files and the log too
+    finally:
+        holder.kill()
+        holder.wait()
+    code, _, err = coopt("resume", "part")  # the lock ended with its process
+    assert code == 0, err
+
+
 def test_a_sweep_into_a_directory_that_holds_runs_is_refused(coopt, tmp_path):
     sweep = ["run", "-m", *SMOKE, "seed=0,1", "hydra/launcher=basic", "hydra.sweep.dir=sweep"]
     code, _, err = coopt(*sweep)

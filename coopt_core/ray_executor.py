@@ -333,9 +333,10 @@ class RayExecutor(Executor):
         self.logs = [[] for _ in self.factories]
         links = self._open(self.actors, self.settings.rebuild_timeout_s)
         if links is None:
+            count = len(self.actors)
             self.close()
             raise WorkerLostError(
-                f"Some of the {len(self.actors)} shard workers did not start on the Ray cluster within "
+                f"Some of the {count} shard workers did not start on the Ray cluster within "
                 f"ray.rebuild_timeout_s={self.settings.rebuild_timeout_s:g} s. The run stopped after its last "
                 "checkpoint; check the cluster ('ray status') and continue it with 'coopt resume RUN_DIR' (or raise "
                 "ray.rebuild_timeout_s)."

@@ -99,6 +99,10 @@ def test_a_snapshot_of_other_designs_or_a_damaged_one_is_refused_in_words(proble
 
 
 RAY_SCRIPT = """
+import os
+import signal
+import time
+
 import numpy as np
 import ray
 from coopt_core.registry import get_registry
@@ -107,6 +111,13 @@ import coopt_core.ray_executor as rx
 reg = get_registry()
 space, task = reg.create("space", "ant"), reg.create("task", "locomotion", {"max_steps": 12})
 designs = space.sample(4, np.random.default_rng(3))
+
+def exited(pid):
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] == "Z"
+    except FileNotFoundError:
+        return True
 
 def batch(executor, workers):
     return reg.create("sim", "mujoco", {"executor": executor, "workers": workers}).make_batch(space, designs, task,
@@ -127,15 +138,12 @@ r.restore(snapshot)
 got = []
 for t, a in enumerate(actions):
     if t == 4:  # a lost worker: rebuilt from the restored snapshot and the steps since
-        victim = r.executor.actors[1]
-        ray.kill(victim)
-        while True:  # ray.kill returns before the actor's process is gone
-            try:
-                ray.get(victim.ping.remote(), timeout=30)
-            except ray.exceptions.RayActorError:
-                break
+        pid = ray.get(r.executor.actors[1].ping.remote())
+        os.kill(pid, signal.SIGKILL)  # the process itself: a killed actor's process may serve on a while
+        while not exited(pid):
+            time.sleep(0.01)
     got.append(r.step(a).obs)
-assert r.executor.rebuilt == 1
+assert r.executor.rebuilt == 1, f"rebuilt {r.executor.rebuilt} shards, not 1"
 assert all(np.array_equal(g, e) for g, e in zip(got, expected)), "a rebuilt worker left the restored episodes"
 r.close()
 rx.shutdown()

@@ -303,6 +303,9 @@ def check_before_start(overrides: list[str], multirun: bool) -> None:
         return
     if not multirun:
         check_not_in_use(target)  # before Hydra writes its files there
+    elif target.is_dir():  # a job of the sweep may be aimed at a run another process is running
+        for lock in sorted(target.rglob(LOCK_FILE)):
+            check_not_in_use(lock.parent)
     if "overwrite" in swept or cfg.get("overwrite", False):
         return
     if not multirun:

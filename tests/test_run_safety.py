@@ -91,21 +91,23 @@ def test_an_unfinished_run_is_refused_with_its_progress_and_resumes(coopt, examp
 
 
 def test_a_run_directory_another_process_is_running_is_refused_untouched(coopt, example_registry, tmp_path):
-    run = unfinished_run(example_registry, tmp_path / "part")
+    run = unfinished_run(example_registry, tmp_path / "sweep" / "0")  # also job 0 of a sweep into sweep/
     hold = "import sys, time\nfrom coopt_core.run_lock import run_lock\nwith run_lock(sys.argv[1]):\n" \
            "    print('held', flush=True)\n    time.sleep(120)\n"
     holder = subprocess.Popen([sys.executable, "-c", hold, str(run)], stdout=subprocess.PIPE, text=True)
     try:
         assert holder.stdout is not None and holder.stdout.readline().strip() == "held"
         before = files_of(run)
-        for args in (("resume", "part"), ("run", *SMOKE, LONGER, "hydra.run.dir=part", "overwrite=true")):
+        for args in (("resume", "sweep/0"), ("run", *SMOKE, LONGER, "hydra.run.dir=sweep/0", "overwrite=true"),
+                     ("run", "-m", *SMOKE, LONGER, "seed=0,1", "hydra/launcher=basic", "hydra.sweep.dir=sweep",
+                      "overwrite=true")):
             code, _, err = coopt(*args)
             assert_user_error(code, err, "is in use", f"process {holder.pid} on", "Nothing of the run was changed")
             assert files_of(run) == before, args  # Hydra's files and the log too
     finally:
         holder.kill()
         holder.wait()
-    code, _, err = coopt("resume", "part")  # the lock ended with its process
+    code, _, err = coopt("resume", "sweep/0")  # the lock ended with its process
     assert code == 0, err
 
 

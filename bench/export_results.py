@@ -2,8 +2,8 @@
 
 Keeps the suite's leaderboard, ranks and learning curves (``coopt bench`` writes them into OUT) and,
 for every run, what reproduces and documents it: ``config.yaml``, ``summary.json``, the fresh-episode
-evaluations (``eval*.json``), the best design (``designs/best.json``, ``top_k.json`` and its
-picture) and the run's plots; never checkpoints, TensorBoard files or logs::
+evaluations (``eval*.json``), the best design (``designs/best.json``, ``top_k.json`` and its picture),
+figure 4.6's ``generalization.json`` and the run's plots; never checkpoints, TensorBoard files or logs::
 
     python bench/export_results.py runs/bench/thesis-cpu bench/results/thesis-cpu
 """
@@ -17,7 +17,7 @@ from pathlib import Path
 SUITE_FILES = ("leaderboard.md", "leaderboard.csv", "runs.csv", "ranks.csv", "curves_*.png", "*/compare.md",
                "*/compare.csv", "*/compare.png")  # not report.html: it repeats these pictures in base64
 RUN_FILES = ("config.yaml", "summary.json", "eval*.json", "designs/best.json", "designs/top_k.json",
-             "designs/best.png", "plots/*.png", "*.png", "phase_sweep.json")
+             "designs/best.png", "plots/*.png", "*.png", "phase_sweep.json", "generalization.json")
 MAX_FILE_BYTES = 2_000_000
 
 

@@ -11,5 +11,6 @@ for p in plugins/*/tests; do [ -d "$p" ] && paths+=("$p"); done
 .venv/bin/ruff check coopt_core tests examples
 .venv/bin/mypy coopt_core --no-error-summary
 # One worker per logical CPU (pytest-xdist): the suite is mostly single-threaded processes. `-n 0` (or
-# COOPT_TEST_WORKERS=0) runs it in one process, e.g. to debug with pdb.
-exec .venv/bin/python -m pytest -n "${COOPT_TEST_WORKERS:-logical}" "${paths[@]}" "$@"
+# COOPT_TEST_WORKERS=0) runs it in one process, e.g. to debug with pdb. The 15 slowest tests are listed
+# at the end, to keep CI's time in view.
+exec .venv/bin/python -m pytest -n "${COOPT_TEST_WORKERS:-logical}" --durations=15 "${paths[@]}" "$@"

@@ -181,7 +181,7 @@ rx._STALL_CHECK_S = 0.0002  # almost every step outlasts it: the actors answer R
 slow = trace("ray", 2)
 assert slow[2] == 0 and same(inline, slow), slow[2]
 
-rx._STALL_CHECK_S, rx._PING_TIMEOUT_S = 0.5, 2.0
+rx._STALL_CHECK_S, rx._PING_TIMEOUT_S = 0.5, 5.0  # a live actor answers within 5 s, even on a loaded machine
 def stall(t, batch):  # the actor's process stops answering, as on a frozen node
     if t == 30:
         os.kill(ray.get(batch.executor.actors[1].ping.remote()), signal.SIGSTOP)

@@ -1,13 +1,14 @@
-# The thesis's experiments at CPU scale, each run within about an hour of one core (estimated from
-# the measured throughput: docs/rl_results.md, docs/grammar_results.md, docs/beacons_results.md,
-# docs/soft_fem_results.md; the thesis itself ran 1-1.5B env steps per run):
+# The thesis's experiments at CPU scale, each run within about 1.5 h of one core (measured: 1-6 CPU-min
+# per beacon run, 9-13 per Walker or Ant run, 57 per crawler run, 85-90 per N-LIMB run or its baseline;
+# docs/rl_results.md, docs/grammar_results.md, docs/beacons_results.md, docs/soft_fem_results.md; the
+# thesis itself ran 1-1.5B env steps per run):
 #   chapter 2: beacon placement on Map 1 (../shared/maps/map1.txt, relative to the repository root):
 #              the learned allocation against the handcrafted dense and sparse ones, network and kNN;
 #   chapter 3: Walker and Ant on level ground, co-optimization against the default design (3 seeds),
 #              random designs, Bayesian optimization and CMA-ES (seed 0); Walker on the incline;
 #   chapter 4: N-LIMB against random designs on Gaps and Walls (2 seeds);
 #   chapter 5: the soft crawler's co-optimization (3 seeds) against the tuned expert gait.
-description: The thesis's chapters 2-5 at CPU scale (about an hour of one core per run).
+description: The thesis's chapters 2-5 at CPU scale (up to about 1.5 h of one core per run).
 budget: default
 seeds: [0, 1, 2]
 overrides: [threads=1, progress=false]

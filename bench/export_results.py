@@ -3,7 +3,7 @@
 Keeps the suite's leaderboard, ranks and learning curves (``coopt bench`` writes them into OUT) and,
 for every run, what reproduces and documents it: ``config.yaml``, ``summary.json``, the fresh-episode
 evaluations (``eval*.json``), the best design (``designs/best.json``, ``top_k.json`` and its picture),
-figure 4.6's ``generalization.json`` and the run's plots; never checkpoints, TensorBoard files or logs::
+figure 4.6's ``generalization.json``, the crawler's ``top_designs.json`` and the run's plots; never checkpoints, TensorBoard files or logs::
 
     python bench/export_results.py runs/bench/thesis-cpu bench/results/thesis-cpu
 """
@@ -17,7 +17,8 @@ from pathlib import Path
 SUITE_FILES = ("leaderboard.md", "leaderboard.csv", "runs.csv", "ranks.csv", "curves_*.png", "*/compare.md",
                "*/compare.csv", "*/compare.png")  # not report.html: it repeats these pictures in base64
 RUN_FILES = ("config.yaml", "summary.json", "eval*.json", "designs/best.json", "designs/top_k.json",
-             "designs/best.png", "plots/*.png", "*.png", "phase_sweep.json", "generalization.json")
+             "designs/best.png", "plots/*.png", "*.png", "phase_sweep.json", "generalization.json",
+             "top_designs.json")
 MAX_FILE_BYTES = 2_000_000
 
 

@@ -1,5 +1,5 @@
 # The thesis's experiments at CPU scale, each run within about 1.5 h of one core (measured: 1-6 CPU-min
-# per beacon run, 9-13 per Walker or Ant run, 57 per crawler run, 85-90 per N-LIMB run or its baseline;
+# per beacon run, 9-13 per Walker or Ant run, 48-57 per crawler run, 76-90 per N-LIMB run or its baseline;
 # docs/rl_results.md, docs/grammar_results.md, docs/beacons_results.md, docs/soft_fem_results.md; the
 # thesis itself ran 1-1.5B env steps per run):
 #   chapter 2: beacon placement on Map 1 (../shared/maps/map1.txt, relative to the repository root):

@@ -1,0 +1,135 @@
+budget:
+  name: default
+seed: 1
+device: auto
+threads: 1
+checkpoint_every: 1
+keep_checkpoints: []
+top_k: 5
+progress: false
+render: true
+loggers:
+- tensorboard
+overwrite: false
+ray:
+  address: null
+  num_cpus: 1.0
+  replay_limit: 100000
+  rebuild_timeout_s: 60.0
+  channel: auto
+space:
+  name: hexapod_grammar
+  grammar: hexapod
+  max_nodes: null
+  default:
+  - hexapod
+  - small_body
+  - two_link_limb
+  - big_limb
+  - second_limb
+  - big_limb
+  - LIMB_JOINT:LIMB_KNEE_JOINT
+  - SHOULDER_JOINT:SHOULDER_YAW_JOINT
+  - small_body
+  - two_link_limb
+  - big_limb
+  - second_limb
+  - big_limb
+  - LIMB_JOINT:LIMB_KNEE_JOINT
+  - SHOULDER_JOINT:SHOULDER_YAW_JOINT
+  - small_body
+  - two_link_limb
+  - big_limb
+  - second_limb
+  - big_limb
+  - LIMB_JOINT:LIMB_KNEE_JOINT
+  - SHOULDER_JOINT:SHOULDER_YAW_JOINT
+  - BODY_JOINT:BODY_SPHERE_JOINT
+  - BODY_JOINT:BODY_SPHERE_JOINT
+  density: 1000.0
+  friction: 1.5
+  min_height: 0.08
+sim:
+  name: mujoco
+  workers: null
+  executor: rollout
+  width: 320
+  height: 240
+algorithm:
+  name: random_search
+  total_steps: 3000000
+  num_designs: 20
+  steps_per_iter: 8192
+  envs: 8
+  eval_episodes: 5
+  top_k: 5
+task:
+  name: nlimb_locomotion
+  terrain: gaps
+  terrain_params: {}
+  max_steps: 1000
+  timestep: 0.004166666666666667
+  frame_skip: 4
+  alive_bonus: 0.5
+  dead_cost: 2.0
+  progress_weight: 3.8
+  electricity_cost: 0.01
+  stall_torque_cost: 0.035
+  joints_at_limit_cost: 0.2
+  target_distance: 1000.0
+  min_height: 0.08
+  max_abs_pitch: -1.0
+  reset_noise: 0.1
+  append_design: false
+  instability_speed: 1000.0
+  height_scan: null
+  resample_terrain: true
+trainer:
+  name: ppo
+  n_steps: 128
+  epochs: 4
+  minibatches: 4
+  lr: 0.0003
+  lr_min: 1.0e-05
+  lr_max: 0.001
+  target_kl: 0.04
+  adaptive_lr: true
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip: 0.2
+  vf_coef: 3.7
+  ent_coef: 0.0
+  max_grad_norm: 1.0
+  norm_obs: false
+  norm_reward: true
+  clip_obs: 10.0
+  clip_reward: 10.0
+  threads: null
+  keep_episodes: true
+  device: null
+distribution:
+  name: grammar_transformer
+  d_model: 64
+  heads: 4
+  layers: 1
+  lr: 0.001
+  weight_decay: 0.018
+  epochs: 2
+  clip: 0.2
+  ent_coef: 0.02
+  max_grad_norm: 0.1
+  seed: 1
+  baseline_decay: 0.0
+  device: null
+controller:
+  name: morphology_transformer
+  d_model: 64
+  heads: 4
+  layers: 1
+  embed: 32
+  hidden: 64
+  terrain_dim: null
+  dropout: 0.0
+  torso_dim: 8
+  max_tokens: 64
+  log_std_init: -0.5

@@ -3,7 +3,8 @@
 Keeps the suite's leaderboard, ranks and learning curves (``coopt bench`` writes them into OUT) and,
 for every run, what reproduces and documents it: ``config.yaml``, ``summary.json``, the fresh-episode
 evaluations (``eval*.json``), the best design (``designs/best.json``, ``top_k.json`` and its picture),
-figure 4.6's ``generalization.json``, the crawler's ``top_designs.json`` and the run's plots; never checkpoints, TensorBoard files or logs::
+figure 4.6's ``generalization.json``, the crawler's ``top_designs.json`` and the run's plots; never
+checkpoints, TensorBoard files or logs::
 
     python bench/export_results.py runs/bench/thesis-cpu bench/results/thesis-cpu
 """
